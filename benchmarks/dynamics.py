@@ -1,0 +1,180 @@
+"""Throughput of wa.dynamics: inverse dynamics, mass matrix and forward dynamics per instance.
+
+    python benchmarks/dynamics.py [--device cpu|cuda:0] [--sizes 1,16,256,4096,65536] [--model humanoid]
+
+For each batch size N: ns per instance for each of the three kernels (states already on the
+device, no transfers; on CUDA the three launches are one captured graph, replayed), beside
+the peers measured in the same run on the same model and states: MuJoCo on the CPU (one
+thread, mj_inverse + mj_forward per state, constraints and contacts off) and, on CUDA where
+installed, MuJoCo Warp (its inverse + forward over N worlds, one captured graph, contacts and
+constraints off). Prints a table and appends it to benchmarks/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import pathlib
+import platform
+import sys
+import time
+
+import mujoco
+import numpy as np
+import warp as wp
+
+import warpanim as wa
+from warpanim._warp import resolve_device
+from warpanim.kernels import dynamics as K
+
+RESULTS = pathlib.Path(__file__).with_name("RESULTS.md")
+
+
+def timeit(fn, sync, min_time=0.3):
+    """Seconds per call of fn: one warm-up call, then enough calls to fill min_time; best of 3."""
+    fn()
+    sync()
+    reps, best = 1, float("inf")
+    while True:
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        sync()
+        dt = time.perf_counter() - t0
+        if dt >= min_time / 3:
+            break
+        reps *= 2
+    for _ in range(2):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        sync()
+        best = min(best, time.perf_counter() - t0)
+    return min(best, dt) / reps
+
+
+def random_states(ch, n, seed=0):
+    rng = np.random.default_rng(seed)
+    m = ch.mj_model
+    q = np.tile(m.qpos0, (n, 1))
+    for j in range(m.njnt):
+        a = m.jnt_qposadr[j]
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            q[:, a:a + 3] = rng.uniform(-1, 1, (n, 3))
+            quat = rng.normal(size=(n, 4))
+            q[:, a + 3:a + 7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+        else:
+            q[:, a] += rng.uniform(-0.5, 0.5, n)
+    return q, rng.normal(size=(n, m.nv)), rng.normal(size=(n, m.nv)), rng.normal(scale=5, size=(n, m.nv))
+
+
+def bench_warpanim(ch, q, qd, qdd, tau, dev):
+    n = len(q)
+    m = ch.device_model(dev)
+    d = K.make_data(m, n, dev)
+    arr = lambda a: wp.array(a.astype(np.float32), dtype=float, device=dev)  # noqa: E731
+    q_, qd_, qdd_, tau_ = arr(q), arr(qd), arr(qdd), arr(tau)
+    out = wp.zeros((n, ch.nv), dtype=float, device=dev)
+    dense = wp.zeros((n, ch.nv, ch.nv), dtype=float, device=dev)
+    nox = wp.zeros((1, 1, 1), dtype=float, device=dev)
+    launches = {
+        "inverse": (K.inverse_dynamics_kernel, [m, d, q_, qd_, qdd_, nox, 0, out]),
+        "mass": (K.mass_matrix_kernel, [m, d, q_, dense]),
+        "forward": (K.forward_dynamics_kernel, [m, d, q_, qd_, tau_, nox, 0, out]),
+    }
+    sync = lambda: wp.synchronize_device(dev)  # noqa: E731
+    res = {}
+    for name, (kernel, args) in launches.items():
+        fn = lambda k=kernel, a=args: wp.launch(k, dim=n, inputs=a, device=dev)  # noqa: E731
+        if wp.get_device(dev).is_cuda:
+            fn()
+            with wp.ScopedCapture(device=dev) as cap:
+                fn()
+            fn = lambda g=cap.graph: wp.capture_launch(g)  # noqa: E731
+        res[name] = timeit(fn, sync) / n
+    return res
+
+
+def bench_mujoco_cpu(ch, q, qd, qdd, tau, max_states=512):
+    m = ch.mj_model
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT | mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    d = mujoco.MjData(m)
+    k = min(len(q), max_states)  # per-state cost does not depend on N on one thread
+
+    def inverse():
+        for i in range(k):
+            d.qpos[:], d.qvel[:], d.qacc[:] = q[i], qd[i], qdd[i]
+            mujoco.mj_inverse(m, d)
+
+    def forward():
+        for i in range(k):
+            d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q[i], qd[i], tau[i]
+            mujoco.mj_forward(m, d)
+
+    return {"inverse": timeit(inverse, lambda: None) / k, "forward": timeit(forward, lambda: None) / k}
+
+
+def bench_mujoco_warp(ch, q, qd, qdd, tau, dev):
+    try:
+        import mujoco_warp as mjw
+    except ImportError:
+        return None
+    n = len(q)
+    mjm = ch.mj_model
+    mjm.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT | mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    with wp.ScopedDevice(dev):
+        m = mjw.put_model(mjm)
+        d = mjw.make_data(mjm, nworld=n)
+        for name, a in (("qpos", q), ("qvel", qd), ("qacc", qdd), ("qfrc_applied", tau)):
+            getattr(d, name).assign(a.astype(np.float32))
+        res = {}
+        for name, fn in (("inverse", mjw.inverse), ("forward", mjw.forward)):
+            fn(m, d)
+            with wp.ScopedCapture() as cap:
+                fn(m, d)
+            res[name] = timeit(lambda g=cap.graph: wp.capture_launch(g), wp.synchronize) / n
+    return res
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default=None)
+    p.add_argument("--sizes", default=None, help="comma-separated batch sizes")
+    p.add_argument("--model", default="humanoid", help="built-in character or MJCF path")
+    p.add_argument("--no-results", action="store_true", help="do not append to RESULTS.md")
+    args = p.parse_args(argv)
+    dev = resolve_device(args.device)
+    cuda = wp.get_device(dev).is_cuda
+    sizes = [int(s) for s in (args.sizes or ("1,16,256,4096,16384,65536" if cuda else "1,16,256,4096")).split(",")]
+    ch = wa.load_character(args.model)
+    dev_name = wp.get_device(dev).name if cuda else f"CPU ({platform.processor() or platform.machine()}, 1 thread)"
+    q, qd, qdd, tau = random_states(ch, max(sizes))
+    mj = bench_mujoco_cpu(ch, q, qd, qdd, tau)
+    rows = []
+    for n in sizes:
+        w = bench_warpanim(ch, q[:n], qd[:n], qdd[:n], tau[:n], dev)
+        mw = bench_mujoco_warp(ch, q[:n], qd[:n], qdd[:n], tau[:n], dev) if cuda else None
+        rows.append((n, w, mw))
+        print(f"N={n}: done", file=sys.stderr)
+    ns = lambda s: f"{s * 1e9:,.0f}"  # noqa: E731
+    head = ("| N | warpanim inverse | warpanim mass matrix | warpanim forward | warpanim total "
+            "| MuJoCo CPU inverse + forward | MuJoCo Warp inverse + forward |")
+    lines = [head, "|" + "---|" * 7]
+    for n, w, mw in rows:
+        total = w["inverse"] + w["mass"] + w["forward"]
+        lines.append(f"| {n} | {ns(w['inverse'])} | {ns(w['mass'])} | {ns(w['forward'])} | {ns(total)} "
+                     f"| {ns(mj['inverse'] + mj['forward'])} "
+                     f"| {ns(mw['inverse'] + mw['forward']) if mw else 'not installed' if cuda else 'n/a (CPU run)'} |")
+    cmd = "python benchmarks/dynamics.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = (f"\n## dynamics, {datetime.date.today()}, {dev_name}\n\n"
+            f"`{cmd.strip()}`; model {ch.name} (nq {ch.nq}, nv {ch.nv}, {ch.nbody} bodies); warp "
+            f"{wp.config.version}, mujoco {mujoco.__version__}. Nanoseconds per instance (lower is better); "
+            "MuJoCo CPU is one thread, per state.\n\n" + "\n".join(lines) + "\n")
+    print(text)
+    if not args.no_results:
+        with RESULTS.open("a") as f:
+            f.write(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""warpanim's Warp kernels (installed as ``warpanim.kernels``): plain functions of arrays."""

@@ -1,0 +1,503 @@
+"""Batched articulated-body dynamics of one character, one Warp thread per instance.
+
+The algorithms follow Featherstone (Rigid Body Dynamics Algorithms, 2008) in MuJoCo's
+formulation, so every quantity matches MuJoCo for the same MJCF:
+
+* ``kinematics``: body frames (MuJoCo's mj_kinematics), motion subspaces ``cdof`` and body
+  inertias ``cinert``, all in world orientation about each tree's *origin* (the free root's
+  position, or the fixed root's anchor): MuJoCo uses the subtree CoM instead; any point
+  gives the same joint-space results, and one near the character keeps float32 accurate.
+* ``com_velocity``: body velocities ``cvel`` and ``cdof_dot`` (MuJoCo's mj_comVel).
+* ``rne``: recursive Newton-Euler inverse dynamics with gravity, external forces, armature,
+  damping and springs: tau = M qdd + c(q, qd) - passive(q, qd) - J^T f_ext.
+* ``mass_matrix``: composite rigid bodies (CRBA) into tree-sparse storage: row k holds
+  M[k, j] for j = k, parent(k), parent(parent(k)), ... (``dof_madr``, ``dof_mnnz``, ``m_col``).
+* ``factor`` / ``solve``: M = L^T D L without fill-in on that pattern (Featherstone's LTDL).
+* ``hybrid``: free roots unactuated, joint accelerations given: root accelerations and joint
+  torques from one RNEA, the 6x6 root block and the composite inertias.
+
+Layout: model arrays are per body / joint / DOF (variant arrays [V, ...], instance i uses
+variant i % V); scratch arrays in ``Data`` are indexed [element, instance], element-major in
+memory on CUDA (coalesced) and instance-major on the CPU (``make_data``); inputs and outputs
+are [instance, ...] as in the public API.
+"""
+
+import numpy as np
+import warp as wp
+
+from .spatial import force_cross, inertia_mul, motion_cross, solve_spd6
+
+FREE = wp.constant(0)
+SLIDE = wp.constant(2)
+HINGE = wp.constant(3)
+
+
+@wp.struct
+class Model:
+    """Immutable character model on the device (see warpanim.character.Character for units)."""
+
+    nbody: int  # including the world body 0
+    njnt: int
+    nv: int
+    nvariant: int
+    gravity: wp.vec3
+    body_parent: wp.array(dtype=int)
+    body_root: wp.array(dtype=int)
+    body_jntadr: wp.array(dtype=int)
+    body_jntnum: wp.array(dtype=int)
+    body_dofadr: wp.array(dtype=int)
+    body_dofnum: wp.array(dtype=int)
+    body_quat: wp.array(dtype=wp.quat)
+    body_iquat: wp.array(dtype=wp.quat)
+    body_pos: wp.array2d(dtype=wp.vec3)  # [V, nbody]
+    body_ipos: wp.array2d(dtype=wp.vec3)  # [V, nbody]
+    body_mass: wp.array2d(dtype=float)  # [V, nbody]
+    body_inertia: wp.array2d(dtype=wp.vec3)  # [V, nbody]
+    jnt_type: wp.array(dtype=int)
+    jnt_qposadr: wp.array(dtype=int)
+    jnt_dofadr: wp.array(dtype=int)
+    jnt_pos: wp.array2d(dtype=wp.vec3)  # [V, njnt]
+    jnt_axis: wp.array(dtype=wp.vec3)
+    jnt_stiffness: wp.array(dtype=float)
+    dof_body: wp.array(dtype=int)
+    dof_jnt: wp.array(dtype=int)
+    dof_armature: wp.array(dtype=float)
+    dof_damping: wp.array(dtype=float)
+    dof_madr: wp.array(dtype=int)  # start of row k of the sparse mass matrix
+    dof_mnnz: wp.array(dtype=int)  # length of row k: depth of DOF k + 1
+    m_col: wp.array(dtype=int)  # column (ancestor DOF) of each stored entry
+    qpos0: wp.array(dtype=float)
+    qpos_spring: wp.array(dtype=float)
+
+
+@wp.struct
+class Data:
+    """Per-batch scratch, [element, instance]."""
+
+    xpos: wp.array2d(dtype=wp.vec3)  # [nbody, N] body frame origin, world, m
+    xquat: wp.array2d(dtype=wp.quat)  # [nbody, N] body frame orientation, world (Warp xyzw)
+    xipos: wp.array2d(dtype=wp.vec3)  # [nbody, N] centre of mass, world, m
+    xorigin: wp.array2d(dtype=wp.vec3)  # [nbody, N] tree origin, set at each tree's root body
+    cinert_I: wp.array2d(dtype=wp.mat33)  # [nbody, N] body inertia about the tree origin
+    cinert_h: wp.array2d(dtype=wp.vec3)
+    cinert_m: wp.array2d(dtype=float)
+    crb_I: wp.array2d(dtype=wp.mat33)  # [nbody, N] composite (subtree) inertia
+    crb_h: wp.array2d(dtype=wp.vec3)
+    crb_m: wp.array2d(dtype=float)
+    cdof: wp.array2d(dtype=wp.spatial_vector)  # [nv, N] motion subspace of each DOF
+    cdof_dot: wp.array2d(dtype=wp.spatial_vector)  # [nv, N]
+    cvel: wp.array2d(dtype=wp.spatial_vector)  # [nbody, N]
+    cacc: wp.array2d(dtype=wp.spatial_vector)  # [nbody, N]
+    cfrc: wp.array2d(dtype=wp.spatial_vector)  # [nbody, N]
+    M: wp.array2d(dtype=float)  # [nnz, N] sparse mass matrix, then its L^T D L factor
+    vec: wp.array2d(dtype=float)  # [nv, N] generalized-force / acceleration work vector
+
+
+@wp.func
+def tree_origin(m: Model, i: int, v: int, q: wp.array2d(dtype=float), root: int):
+    """Reference point of a tree: the free root's position, else the root body's anchor."""
+    o = m.body_pos[v, root]
+    if m.body_jntnum[root] > 0:
+        ja = m.body_jntadr[root]
+        if m.jnt_type[ja] == FREE:
+            a = m.jnt_qposadr[ja]
+            o = wp.vec3(q[i, a], q[i, a + 1], q[i, a + 2])
+    return o
+
+
+@wp.func
+def kinematics(m: Model, d: Data, i: int, q: wp.array2d(dtype=float)):
+    """Body frames, cdof and cinert of instance i from q [N, nq]."""
+    v = i % m.nvariant
+    d.xpos[0, i] = wp.vec3(0.0)
+    d.xquat[0, i] = wp.quat_identity()
+    for b in range(1, m.nbody):
+        p = m.body_parent[b]
+        root = m.body_root[b]
+        if p == 0:
+            d.xorigin[b, i] = tree_origin(m, i, v, q, b)
+        c = d.xorigin[root, i]
+        ja = m.body_jntadr[b]
+        jn = m.body_jntnum[b]
+        free = False
+        if jn > 0:
+            if m.jnt_type[ja] == FREE:
+                free = True
+        pos = wp.vec3(0.0)
+        rot = wp.quat_identity()
+        if free:
+            a = m.jnt_qposadr[ja]
+            da = m.jnt_dofadr[ja]
+            pos = wp.vec3(q[i, a], q[i, a + 1], q[i, a + 2])
+            rot = wp.normalize(wp.quat(q[i, a + 4], q[i, a + 5], q[i, a + 6], q[i, a + 3]))
+            for k in range(3):
+                e = wp.vec3(0.0)
+                e[k] = 1.0
+                d.cdof[da + k, i] = wp.spatial_vector(wp.vec3(0.0), e)
+                ax = wp.quat_rotate(rot, e)  # angular velocity is in the body frame
+                d.cdof[da + 3 + k, i] = wp.spatial_vector(ax, wp.cross(ax, c - pos))
+        else:
+            pos = d.xpos[p, i] + wp.quat_rotate(d.xquat[p, i], m.body_pos[v, b])
+            rot = d.xquat[p, i] * m.body_quat[b]
+            for j in range(ja, ja + jn):
+                jp = m.jnt_pos[v, j]
+                anchor = pos + wp.quat_rotate(rot, jp)
+                axis = wp.quat_rotate(rot, m.jnt_axis[j])
+                a = m.jnt_qposadr[j]
+                da = m.jnt_dofadr[j]
+                x = q[i, a] - m.qpos0[a]
+                if m.jnt_type[j] == HINGE:
+                    rot = rot * wp.quat_from_axis_angle(m.jnt_axis[j], x)
+                    pos = anchor - wp.quat_rotate(rot, jp)
+                    d.cdof[da, i] = wp.spatial_vector(axis, wp.cross(axis, c - anchor))
+                else:
+                    pos = pos + axis * x
+                    d.cdof[da, i] = wp.spatial_vector(wp.vec3(0.0), axis)
+            rot = wp.normalize(rot)
+        d.xpos[b, i] = pos
+        d.xquat[b, i] = rot
+        mass = m.body_mass[v, b]
+        ipos = pos + wp.quat_rotate(rot, m.body_ipos[v, b])
+        d.xipos[b, i] = ipos
+        R = wp.quat_to_matrix(rot * m.body_iquat[b])
+        r = ipos - c
+        d.cinert_I[b, i] = R * wp.diag(m.body_inertia[v, b]) * wp.transpose(R) + mass * (
+            wp.dot(r, r) * wp.identity(n=3, dtype=float) - wp.outer(r, r))
+        d.cinert_h[b, i] = mass * r
+        d.cinert_m[b, i] = mass
+
+
+@wp.func
+def com_velocity(m: Model, d: Data, i: int, qd: wp.array2d(dtype=float)):
+    """Body velocities cvel and cdof_dot = cvel x cdof, as MuJoCo's mj_comVel."""
+    d.cvel[0, i] = wp.spatial_vector()
+    for b in range(1, m.nbody):
+        cv = d.cvel[m.body_parent[b], i]
+        ja = m.body_jntadr[b]
+        for j in range(ja, ja + m.body_jntnum[b]):
+            da = m.jnt_dofadr[j]
+            if m.jnt_type[j] == FREE:
+                for k in range(3):
+                    d.cdof_dot[da + k, i] = wp.spatial_vector()
+                    cv = cv + d.cdof[da + k, i] * qd[i, da + k]
+                for k in range(3, 6):
+                    d.cdof_dot[da + k, i] = motion_cross(cv, d.cdof[da + k, i])
+                for k in range(3, 6):
+                    cv = cv + d.cdof[da + k, i] * qd[i, da + k]
+            else:
+                d.cdof_dot[da, i] = motion_cross(cv, d.cdof[da, i])
+                cv = cv + d.cdof[da, i] * qd[i, da]
+        d.cvel[b, i] = cv
+
+
+@wp.func
+def rne(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+        qdd: wp.array2d(dtype=float), with_qdd: int, xfrc: wp.array3d(dtype=float), with_xfrc: int):
+    """d.vec[:, i] = M qdd + c - passive - J^T xfrc (qdd taken as 0 unless with_qdd).
+
+    xfrc [N, nbody-1, 6]: force (N) and torque (N m) in world coordinates at each body's CoM,
+    as MuJoCo's xfrc_applied (world body excluded).
+    """
+    d.cacc[0, i] = wp.spatial_vector(wp.vec3(0.0), -m.gravity)
+    for b in range(1, m.nbody):
+        acc = d.cacc[m.body_parent[b], i]
+        da = m.body_dofadr[b]
+        for k in range(da, da + m.body_dofnum[b]):
+            acc = acc + d.cdof_dot[k, i] * qd[i, k]
+            if with_qdd:
+                acc = acc + d.cdof[k, i] * qdd[i, k]
+        d.cacc[b, i] = acc
+        I = d.cinert_I[b, i]
+        h = d.cinert_h[b, i]
+        mass = d.cinert_m[b, i]
+        cv = d.cvel[b, i]
+        f = inertia_mul(I, h, mass, acc) + force_cross(cv, inertia_mul(I, h, mass, cv))
+        if with_xfrc:
+            F = wp.vec3(xfrc[i, b - 1, 0], xfrc[i, b - 1, 1], xfrc[i, b - 1, 2])
+            T = wp.vec3(xfrc[i, b - 1, 3], xfrc[i, b - 1, 4], xfrc[i, b - 1, 5])
+            r = d.xipos[b, i] - d.xorigin[m.body_root[b], i]
+            f = f - wp.spatial_vector(T + wp.cross(r, F), F)
+        d.cfrc[b, i] = f
+    for b in range(m.nbody - 1, 0, -1):
+        p = m.body_parent[b]
+        if p > 0:
+            d.cfrc[p, i] = d.cfrc[p, i] + d.cfrc[b, i]
+    for k in range(m.nv):
+        t = wp.dot(d.cdof[k, i], d.cfrc[m.dof_body[k], i]) + m.dof_damping[k] * qd[i, k]
+        if with_qdd:
+            t += m.dof_armature[k] * qdd[i, k]
+        j = m.dof_jnt[k]
+        if m.jnt_type[j] != FREE:
+            a = m.jnt_qposadr[j]
+            t += m.jnt_stiffness[j] * (q[i, a] - m.qpos_spring[a])
+        d.vec[k, i] = t
+
+
+@wp.func
+def composite_inertia(m: Model, d: Data, i: int):
+    """crb[b] = inertia of the subtree rooted at body b."""
+    for b in range(1, m.nbody):
+        d.crb_I[b, i] = d.cinert_I[b, i]
+        d.crb_h[b, i] = d.cinert_h[b, i]
+        d.crb_m[b, i] = d.cinert_m[b, i]
+    for b in range(m.nbody - 1, 0, -1):
+        p = m.body_parent[b]
+        if p > 0:
+            d.crb_I[p, i] = d.crb_I[p, i] + d.crb_I[b, i]
+            d.crb_h[p, i] = d.crb_h[p, i] + d.crb_h[b, i]
+            d.crb_m[p, i] = d.crb_m[p, i] + d.crb_m[b, i]
+
+
+@wp.func
+def mass_matrix(m: Model, d: Data, i: int):
+    """Sparse M (armature included) into d.M from composite inertias (CRBA)."""
+    composite_inertia(m, d, i)
+    for k in range(m.nv):
+        b = m.dof_body[k]
+        F = inertia_mul(d.crb_I[b, i], d.crb_h[b, i], d.crb_m[b, i], d.cdof[k, i])
+        adr = m.dof_madr[k]
+        for p in range(m.dof_mnnz[k]):
+            d.M[adr + p, i] = wp.dot(d.cdof[m.m_col[adr + p], i], F)
+        d.M[adr, i] = d.M[adr, i] + m.dof_armature[k]
+
+
+@wp.func
+def factor(m: Model, d: Data, i: int):
+    """In place: d.M = L^T D L, D on the diagonal entries, L (unit lower) below (Featherstone 6.3)."""
+    for kk in range(m.nv):
+        k = m.nv - 1 - kk
+        ak = m.dof_madr[k]
+        nk = m.dof_mnnz[k]
+        inv_dk = 1.0 / d.M[ak, i]
+        for p in range(1, nk):
+            a = d.M[ak + p, i] * inv_dk
+            ai = m.dof_madr[m.m_col[ak + p]]
+            for r in range(nk - p):  # row i is row k shifted by p
+                d.M[ai + r, i] = d.M[ai + r, i] - a * d.M[ak + p + r, i]
+            d.M[ak + p, i] = a
+
+
+@wp.func
+def solve(m: Model, d: Data, i: int):
+    """In place: d.vec = M^-1 d.vec with the factor from ``factor``."""
+    for kk in range(m.nv):
+        k = m.nv - 1 - kk
+        ak = m.dof_madr[k]
+        x = d.vec[k, i]
+        for p in range(1, m.dof_mnnz[k]):
+            c = m.m_col[ak + p]
+            d.vec[c, i] = d.vec[c, i] - d.M[ak + p, i] * x
+    for k in range(m.nv):
+        d.vec[k, i] = d.vec[k, i] / d.M[m.dof_madr[k], i]
+    for k in range(m.nv):
+        ak = m.dof_madr[k]
+        x = d.vec[k, i]
+        for p in range(1, m.dof_mnnz[k]):
+            x -= d.M[ak + p, i] * d.vec[m.m_col[ak + p], i]
+        d.vec[k, i] = x
+
+
+@wp.func
+def free_root_dof(m: Model, root: int):
+    """First DOF of the free joint of a tree's root body, or -1 for a fixed base."""
+    if m.body_jntnum[root] > 0:
+        ja = m.body_jntadr[root]
+        if m.jnt_type[ja] == FREE:
+            return m.jnt_dofadr[ja]
+    return -1
+
+
+@wp.func
+def hybrid(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+           qdd: wp.array2d(dtype=float), xfrc: wp.array3d(dtype=float), with_xfrc: int,
+           tau: wp.array2d(dtype=float)):
+    """Free roots unactuated: given the joint rows of qdd [N, nv], fill its root rows with the
+    root accelerations and tau [N, nv] with the joint forces (root rows 0). Needs kinematics
+    and com_velocity; qdd's root rows are overwritten."""
+    for b in range(1, m.nbody):
+        if m.body_parent[b] == 0:
+            da = free_root_dof(m, b)
+            if da >= 0:
+                for k in range(6):
+                    qdd[i, da + k] = 0.0
+    rne(m, d, i, q, qd, qdd, 1, xfrc, with_xfrc)
+    composite_inertia(m, d, i)
+    for b in range(1, m.nbody):
+        if m.body_parent[b] == 0:
+            da = free_root_dof(m, b)
+            if da >= 0:
+                A = wp.spatial_matrix()
+                rhs = wp.spatial_vector()
+                for k in range(6):
+                    F = inertia_mul(d.crb_I[b, i], d.crb_h[b, i], d.crb_m[b, i], d.cdof[da + k, i])
+                    for l in range(6):
+                        A[l, k] = wp.dot(d.cdof[da + l, i], F)
+                    A[k, k] = A[k, k] + m.dof_armature[da + k]
+                    rhs[k] = -d.vec[da + k, i]
+                x = solve_spd6(A, rhs)
+                acc = wp.spatial_vector()
+                for k in range(6):
+                    qdd[i, da + k] = x[k]
+                    acc = acc + d.cdof[da + k, i] * x[k]
+                d.cacc[b, i] = acc  # the root's spatial acceleration, shared by its whole tree
+    for k in range(m.nv):
+        b = m.dof_body[k]
+        root = m.body_root[b]
+        da = free_root_dof(m, root)
+        t = d.vec[k, i]
+        if da >= 0:
+            if k < da + 6:
+                t = 0.0
+            else:
+                t += wp.dot(d.cdof[k, i], inertia_mul(d.crb_I[b, i], d.crb_h[b, i], d.crb_m[b, i], d.cacc[root, i]))
+        tau[i, k] = t
+
+
+# ----------------------------------------------------------------------------------- kernels
+
+
+@wp.kernel
+def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
+    """out [N, nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    for b in range(1, m.nbody):
+        p = d.xpos[b, i]
+        r = d.xquat[b, i]
+        out[i, b - 1, 0] = p[0]
+        out[i, b - 1, 1] = p[1]
+        out[i, b - 1, 2] = p[2]
+        out[i, b - 1, 3] = r[3]
+        out[i, b - 1, 4] = r[0]
+        out[i, b - 1, 5] = r[1]
+        out[i, b - 1, 6] = r[2]
+
+
+@wp.kernel
+def inverse_dynamics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                            qdd: wp.array2d(dtype=float), xfrc: wp.array3d(dtype=float), with_xfrc: int,
+                            tau: wp.array2d(dtype=float)):
+    """tau [N, nv] = M qdd + c - passive - J^T xfrc."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    rne(m, d, i, q, qd, qdd, 1, xfrc, with_xfrc)
+    for k in range(m.nv):
+        tau[i, k] = d.vec[k, i]
+
+
+@wp.kernel
+def mass_matrix_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
+    """out [N, nv, nv]: the dense, symmetric mass matrix (out must be zeroed)."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    mass_matrix(m, d, i)
+    for k in range(m.nv):
+        adr = m.dof_madr[k]
+        for p in range(m.dof_mnnz[k]):
+            j = m.m_col[adr + p]
+            out[i, k, j] = d.M[adr + p, i]
+            out[i, j, k] = d.M[adr + p, i]
+
+
+@wp.kernel
+def forward_dynamics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                            tau: wp.array2d(dtype=float), xfrc: wp.array3d(dtype=float), with_xfrc: int,
+                            qdd: wp.array2d(dtype=float)):
+    """qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc)."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
+    for k in range(m.nv):
+        d.vec[k, i] = tau[i, k] - d.vec[k, i]
+    mass_matrix(m, d, i)
+    factor(m, d, i)
+    solve(m, d, i)
+    for k in range(m.nv):
+        qdd[i, k] = d.vec[k, i]
+
+
+@wp.kernel
+def hybrid_dynamics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                           qdd: wp.array2d(dtype=float), xfrc: wp.array3d(dtype=float), with_xfrc: int,
+                           tau: wp.array2d(dtype=float)):
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    hybrid(m, d, i, q, qd, qdd, xfrc, with_xfrc, tau)
+
+
+# ------------------------------------------------------------------------------ host side
+
+
+def sparsity(dof_parent: np.ndarray):
+    """Rows of the tree-sparse mass matrix: (madr, mnnz, col) for DOF parents [nv] (-1 = none)."""
+    cols, madr, mnnz = [], [], []
+    for k in range(len(dof_parent)):
+        row, j = [], k
+        while j >= 0:
+            row.append(j)
+            j = int(dof_parent[j])
+        madr.append(len(cols))
+        mnnz.append(len(row))
+        cols += row
+    return np.array(madr, np.int32), np.array(mnnz, np.int32), np.array(cols, np.int32)
+
+
+def _quat_xyzw(q_wxyz: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(q_wxyz)[..., [1, 2, 3, 0]], np.float32)
+
+
+def make_model(ch, device) -> Model:
+    """Upload a Character's arrays to a Warp device as a Model struct."""
+    f32 = lambda a, dt=float: wp.array(np.ascontiguousarray(a, np.float32), dtype=dt, device=device)  # noqa
+    i32 = lambda a: wp.array(np.ascontiguousarray(a, np.int32), dtype=int, device=device)  # noqa: E731
+    nbody = len(ch.body_parent)
+    dof_body = np.asarray(ch.dof_body)
+    dofadr = np.array([np.argmax(dof_body == b) if np.any(dof_body == b) else 0 for b in range(nbody)])
+    dofnum = np.bincount(dof_body, minlength=nbody)
+    madr, mnnz, col = sparsity(ch.dof_parent)
+    m = Model()
+    m.nbody, m.njnt, m.nv, m.nvariant = nbody, len(ch.jnt_type), ch.nv, ch.num_variants
+    m.gravity = wp.vec3(*np.asarray(ch.gravity, np.float32))
+    m.body_parent, m.body_root = i32(ch.body_parent), i32(ch.body_root)
+    m.body_jntadr, m.body_jntnum = i32(ch.body_jntadr), i32(ch.body_jntnum)
+    m.body_dofadr, m.body_dofnum = i32(dofadr), i32(dofnum)
+    m.body_quat, m.body_iquat = f32(_quat_xyzw(ch.body_quat), wp.quat), f32(_quat_xyzw(ch.body_iquat), wp.quat)
+    m.body_pos, m.body_ipos = f32(ch.body_pos, wp.vec3), f32(ch.body_ipos, wp.vec3)
+    m.body_mass, m.body_inertia = f32(ch.body_mass), f32(ch.body_inertia, wp.vec3)
+    m.jnt_type, m.jnt_qposadr, m.jnt_dofadr = i32(ch.jnt_type), i32(ch.jnt_qposadr), i32(ch.jnt_dofadr)
+    m.jnt_pos, m.jnt_axis = f32(ch.jnt_pos, wp.vec3), f32(ch.jnt_axis, wp.vec3)
+    m.jnt_stiffness = f32(ch.jnt_stiffness)
+    m.dof_body, m.dof_jnt = i32(ch.dof_body), i32(ch.dof_jnt)
+    m.dof_armature, m.dof_damping = f32(ch.dof_armature), f32(ch.dof_damping)
+    m.dof_madr, m.dof_mnnz, m.m_col = i32(madr), i32(mnnz), i32(col)
+    m.qpos0, m.qpos_spring = f32(ch.qpos0), f32(ch.qpos_spring)
+    return m
+
+
+def make_data(m: Model, n: int, device) -> Data:
+    """Scratch for a batch of n instances, indexed [element, instance].
+
+    On CUDA the memory is element-major (a warp's threads read consecutive addresses); on the
+    CPU, where one thread walks the instances in turn, it is instance-major (each instance's
+    scratch is contiguous and stays in cache): a transposed view, so the kernels are the same.
+    """
+    nb, nv, nnz = m.nbody, m.nv, m.m_col.shape[0]
+    cuda = wp.get_device(device).is_cuda
+
+    def z(rows, dt):
+        rows = max(rows, 1)
+        if cuda:
+            return wp.zeros((rows, n), dtype=dt, device=device)
+        return wp.zeros((n, rows), dtype=dt, device=device).transpose()
+
+    d = Data()
+    d.xpos, d.xquat, d.xipos, d.xorigin = z(nb, wp.vec3), z(nb, wp.quat), z(nb, wp.vec3), z(nb, wp.vec3)
+    d.cinert_I, d.cinert_h, d.cinert_m = z(nb, wp.mat33), z(nb, wp.vec3), z(nb, float)
+    d.crb_I, d.crb_h, d.crb_m = z(nb, wp.mat33), z(nb, wp.vec3), z(nb, float)
+    d.cdof, d.cdof_dot = z(nv, wp.spatial_vector), z(nv, wp.spatial_vector)
+    d.cvel, d.cacc, d.cfrc = z(nb, wp.spatial_vector), z(nb, wp.spatial_vector), z(nb, wp.spatial_vector)
+    d.M, d.vec = z(nnz, float), z(nv, float)
+    return d

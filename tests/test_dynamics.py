@@ -1,0 +1,206 @@
+"""wa.dynamics against MuJoCo (float64) on the humanoid, hand-written models and random trees.
+
+Tolerances (norm-wise relative, per instance): tau and M 1e-4, qdd 2e-3, body positions 1e-5 m.
+"""
+
+import mujoco
+import numpy as np
+import pytest
+
+import warpanim as wa
+from mjref import mj_eval, random_states, random_tree_mjcf, reference_model, rel_err
+
+N = 16
+
+# Hand-written models: a double pendulum on slides, a fixed-base arm with a ball shoulder,
+# a free body with armature and damping on the root, two free bodies (a forest).
+HANDWRITTEN = {
+    "slider_pendulum": """
+<mujoco><option gravity="0 0 -9.81"/><worldbody>
+  <body name="cart" pos="0 0 1"><joint name="x" type="slide" axis="1 0 0" damping="0.3" armature="0.1"/>
+    <joint name="y" type="slide" axis="0 1 0" stiffness="5" springref="0.2"/>
+    <geom type="box" size=".2 .1 .05" mass="3"/>
+    <body name="link1" pos="0 0 -.05"><joint name="h1" axis="0 1 0" damping=".05" ref="0.3"/>
+      <geom type="capsule" fromto="0 0 0 0 0 -.5" size=".03" mass="1"/>
+      <body name="link2" pos="0 0 -.5" euler="0 0 30"><joint name="h2" axis="1 1 0" stiffness="3" springref="-0.4"/>
+        <geom type="capsule" fromto="0 0 0 .3 0 -.3" size=".03" mass="0.7"/></body></body></body>
+</worldbody></mujoco>""",
+    "ball_arm": """
+<mujoco><worldbody>
+  <body name="upper" pos="0 0 1.5"><joint name="shoulder" type="ball" range="0 90" damping="0.4" armature="0.02"/>
+    <geom type="capsule" fromto="0 0 0 0 0 -.3" size=".04" mass="2"/>
+    <body name="lower" pos="0 0 -.3"><joint name="elbow" axis="0 1 0" range="0 150"/>
+      <geom type="capsule" fromto="0 0 0 .25 0 0" size=".03" mass="1.2"/></body></body>
+</worldbody></mujoco>""",
+    "two_free_bodies": """
+<mujoco><worldbody>
+  <body name="a" pos="0 0 1"><joint name="a_root" type="free" armature="0.05" damping="0.2"/>
+    <geom type="box" size=".1 .2 .3" mass="2"/>
+    <body name="a_tail" pos=".1 0 -.3"><joint name="tail" axis="0 0 1"/><geom type="sphere" size=".05" pos=".1 0 0" mass=".3"/></body></body>
+  <body name="b" pos="1 0 1"><freejoint name="b_root"/><geom type="ellipsoid" size=".1 .15 .2" mass="1.5"/></body>
+</worldbody></mujoco>""",
+}
+
+TREES = [dict(seed=s, nbody=n, free_root=f, two_trees=t)
+         for s, n, f, t in [(1, 8, True, True), (2, 12, True, False), (3, 6, False, False), (4, 10, False, True)]]
+
+
+def _load(name, write_mjcf):
+    if name == "humanoid":
+        return wa.load_character("humanoid")
+    if name in HANDWRITTEN:
+        return wa.load_character(write_mjcf(HANDWRITTEN[name], f"{name}.xml"))
+    t = TREES[int(name[4:])]
+    text = random_tree_mjcf(np.random.default_rng(t["seed"]), t["nbody"], t["free_root"], t["two_trees"])
+    return wa.load_character(write_mjcf(text, f"{name}.xml"))
+
+
+MODELS = ["humanoid", *HANDWRITTEN, *(f"tree{i}" for i in range(len(TREES)))]
+
+
+@pytest.fixture(params=MODELS)
+def model(request, write_mjcf):
+    return _load(request.param, write_mjcf)
+
+
+def test_inverse_dynamics_matches_mj_inverse(model, rng, device):
+    q, qd, qdd = random_states(model, N, rng)
+    tau = wa.dynamics.inverse_dynamics(model, q, qd, qdd, device=device)
+    ref = mj_eval(reference_model(model), q, qd, qdd)["qfrc_inverse"]
+    assert rel_err(tau, ref).max() < 1e-4
+
+
+def test_mass_matrix_matches_mj_fullM(model, rng, device):
+    q, _, _ = random_states(model, N, rng)
+    M = wa.dynamics.mass_matrix(model, q, device=device)
+    ref = mj_eval(reference_model(model), q)["M"]
+    assert rel_err(M, ref).max() < 1e-4
+    np.testing.assert_array_equal(M, np.swapaxes(M, 1, 2))
+    assert np.linalg.eigvalsh(M.astype(np.float64)).min() > 0
+
+
+def test_forward_dynamics_matches_mj_forward(model, rng, device):
+    q, qd, _ = random_states(model, N, rng)
+    tau = rng.normal(scale=3.0, size=(N, model.nv))
+    qdd = wa.dynamics.forward_dynamics(model, q, qd, tau, device=device)
+    ref = mj_eval(reference_model(model), q, qd, tau=tau)["qacc"]
+    assert rel_err(qdd, ref).max() < 2e-3
+
+
+def test_forward_kinematics_matches_mj_kinematics(model, rng, device):
+    q, _, _ = random_states(model, N, rng)
+    x = wa.dynamics.forward_kinematics(model, q, device=device)
+    ref = mj_eval(reference_model(model), q)
+    assert x.shape == (N, model.nbody, 7)
+    np.testing.assert_allclose(x[..., :3], ref["xpos"], atol=1e-5)
+    # quaternions: the same rotation (q and -q are equal rotations)
+    assert np.abs(np.abs(np.sum(x[..., 3:] * ref["xquat"], axis=-1)) - 1).max() < 1e-5
+
+
+def test_external_forces_match_xfrc_applied(model, rng, device):
+    q, qd, qdd = random_states(model, N, rng)
+    xfrc = rng.normal(scale=20.0, size=(N, model.nbody, 6))
+    m = reference_model(model)
+    tau = wa.dynamics.inverse_dynamics(model, q, qd, qdd, xfrc=xfrc, device=device)
+    # MuJoCo: M qdd + c - passive = qfrc_applied + J^T xfrc. Find qfrc_applied by mj_forward's
+    # consistency: the tau we return must reproduce qdd when applied beside xfrc.
+    ref = mj_eval(m, q, qd, xfrc=xfrc, tau=tau)["qacc"]
+    assert rel_err(ref, qdd).max() < 2e-3
+    qdd2 = wa.dynamics.forward_dynamics(model, q, qd, tau, xfrc=xfrc, device=device)
+    assert rel_err(qdd2, mj_eval(m, q, qd, xfrc=xfrc, tau=tau)["qacc"]).max() < 2e-3
+
+
+def test_hybrid_dynamics_is_consistent_with_forward_dynamics(model, rng, device):
+    q, qd, qdd = random_states(model, N, rng)
+    xfrc = rng.normal(scale=10.0, size=(N, model.nbody, 6))
+    qdd_h, tau_h = wa.dynamics.hybrid_dynamics(model, q, qd, qdd, xfrc=xfrc, device=device)
+    free = [model.jnt_dofadr[j] + k for j in range(len(model.jnt_type)) if model.jnt_type[j] == 0 for k in range(6)]
+    joints = np.setdiff1d(np.arange(model.nv), free)
+    assert np.all(tau_h[:, free] == 0)
+    np.testing.assert_array_equal(qdd_h[:, joints], qdd[:, joints].astype(np.float32))
+    # MuJoCo, driven by the hybrid torques with the root unforced, must produce the same qdd
+    ref = mj_eval(reference_model(model), q, qd, xfrc=xfrc, tau=tau_h)["qacc"]
+    assert rel_err(qdd_h, ref).max() < 2e-3
+    if not free:  # fixed base: hybrid is inverse dynamics
+        tau = wa.dynamics.inverse_dynamics(model, q, qd, qdd, xfrc=xfrc, device=device)
+        assert rel_err(tau_h, tau).max() < 1e-6
+
+
+def test_unsupported_humanoid_falls_freely(humanoid, device):
+    """Analytic: at rest, the hybrid root acceleration of an unsupported body is free fall (-g)."""
+    q = humanoid.mj_model.qpos0[None]
+    qdd_h, tau = wa.dynamics.hybrid_dynamics(humanoid, q, np.zeros((1, humanoid.nv)),
+                                             np.zeros((1, humanoid.nv)), device=device)
+    np.testing.assert_allclose(qdd_h[0, :3], humanoid.gravity, atol=1e-4)
+    np.testing.assert_allclose(qdd_h[0, 3:6], 0, atol=1e-4)
+    # with the joints held rigid, every joint carries no weight in free fall
+    np.testing.assert_allclose(tau[0, 6:], 0, atol=1e-3)
+
+
+def test_variants_match_mujoco_with_scaled_model(humanoid, rng, device):
+    """Per-instance body scale, mass and strength; the reference is MuJoCo on a rescaled MjModel."""
+    scale, mass = np.array([0.85, 1.0, 1.15]), np.array([1.2, 0.9, 1.0])
+    ch = humanoid.with_variants(body_scale=scale, mass_scale=mass, strength_scale=[0.5, 1.0, 2.0])
+    assert ch.num_variants == 3
+    q, qd, qdd = random_states(ch, 6, rng)
+    tau = wa.dynamics.inverse_dynamics(ch, q, qd, qdd, device=device)
+    M = wa.dynamics.mass_matrix(ch, q, device=device)
+    np.testing.assert_allclose(ch.strength_pos[2], 2 * humanoid.strength_pos[0])
+    for i in range(6):
+        v = i % 3
+        m = mujoco.MjModel.from_xml_path(humanoid.source)
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        s = scale[v]
+        for name in ("body_pos", "body_ipos", "jnt_pos"):
+            getattr(m, name)[:] *= s
+        m.body_mass[:] *= s**3 * mass[v]
+        m.body_inertia[:] *= s**5 * mass[v]
+        ref = mj_eval(m, q[i:i + 1], qd[i:i + 1], qdd[i:i + 1])
+        assert rel_err(tau[i:i + 1], ref["qfrc_inverse"]).max() < 1e-4
+        assert rel_err(M[i:i + 1], ref["M"]).max() < 1e-4
+
+
+def test_free_fall_and_momentum(device):
+    """Analytic, no MuJoCo: a lone free body under gravity accelerates at g and spins torque-free."""
+    ch = wa.load_character(_write_tmp("""<mujoco><worldbody><body name="b" pos="0 0 2">
+        <freejoint/><inertial pos="0 0 0" mass="3" diaginertia="0.1 0.2 0.3"/></body></worldbody></mujoco>"""))
+    w = np.array([1.0, 2.0, -0.5])
+    q = np.array([[0, 0, 2, 1, 0, 0, 0]], float)
+    qd = np.concatenate([[0.5, 0, 0], w])[None]
+    qdd = wa.dynamics.forward_dynamics(ch, q, qd, np.zeros((1, 6)), device=device)[0]
+    np.testing.assert_allclose(qdd[:3], [0, 0, -9.81], atol=1e-5)
+    I = np.array([0.1, 0.2, 0.3])
+    np.testing.assert_allclose(qdd[3:], -np.cross(w, I * w) / I, rtol=1e-5)  # Euler's equations
+
+
+def _write_tmp(text):
+    import tempfile
+    f = tempfile.NamedTemporaryFile("w", suffix=".xml", delete=False)
+    f.write(text)
+    f.close()
+    return f.name
+
+
+@pytest.mark.parametrize("fn, args, msg", [
+    ("inverse_dynamics", lambda ch: (np.zeros(ch.nq), np.zeros((1, ch.nv)), np.zeros((1, ch.nv))), r"q\[None\]"),
+    ("inverse_dynamics", lambda ch: (np.zeros((2, ch.nq)), np.zeros((3, ch.nv)), np.zeros((2, ch.nv))),
+     r"qd must have shape \[2, 36\], got \[3, 36\]"),
+    ("mass_matrix", lambda ch: (np.zeros((2, ch.nq + 1)),), r"q must have shape \[N, 37\]"),
+    ("forward_dynamics", lambda ch: (np.zeros((1, ch.nq)), np.zeros((1, ch.nv)), np.zeros((1, 5))),
+     r"tau must have shape"),
+    ("forward_kinematics", lambda ch: (np.full((1, ch.nq), "a"),), r"numeric"),
+])
+def test_bad_shapes_are_clear_errors(humanoid, fn, args, msg, device):
+    with pytest.raises(ValueError, match=msg):
+        getattr(wa.dynamics, fn)(humanoid, *args(humanoid), device=device)
+
+
+def test_bad_xfrc_and_character(humanoid, device):
+    q = humanoid.mj_model.qpos0[None]
+    z = np.zeros((1, humanoid.nv))
+    with pytest.raises(ValueError, match=r"xfrc must have shape \[1, 15, 6\]"):
+        wa.dynamics.inverse_dynamics(humanoid, q, z, z, xfrc=np.zeros((1, 16, 6)), device=device)
+    with pytest.raises(TypeError, match="expected a Character"):
+        wa.dynamics.mass_matrix("humanoid", q, device=device)
+    with pytest.raises(ValueError, match="unknown device"):
+        wa.dynamics.mass_matrix(humanoid, q, device="tpu:7")

@@ -1,0 +1,22 @@
+"""Warp, initialised quietly, and the choice of device."""
+
+from __future__ import annotations
+
+import warp as wp
+
+# No start-up banner or per-module compile messages; warnings and errors still print.
+if hasattr(wp, "LOG_WARNING"):
+    wp.config.log_level = wp.LOG_WARNING
+else:
+    wp.config.quiet = True
+
+
+def resolve_device(device=None) -> str:
+    """A Warp device name: ``device`` as given, or CUDA where Warp finds a GPU, else the CPU."""
+    if device is None:
+        return "cuda:0" if wp.get_cuda_device_count() > 0 else "cpu"
+    try:
+        return str(wp.get_device(device))
+    except Exception as e:
+        names = ", ".join(d.alias for d in wp.get_devices())
+        raise ValueError(f"unknown device '{device}' (available: {names})") from e

@@ -1,0 +1,110 @@
+"""Batched rigid-body dynamics of a character: numpy in, numpy out, leading axis = instance.
+
+No contacts and no joint limits; gravity, joint armature, damping and springs (about
+springref) as MuJoCo computes them, in MuJoCo's qpos / qvel layout, so every result can be
+compared with MuJoCo's for the same MJCF (``ch.mj_model``). Inputs are converted to float32,
+the device precision. ``device=None`` means CUDA where Warp finds a GPU, else the CPU.
+
+External forces ``xfrc`` [N, nbody, 6] are MuJoCo's ``xfrc_applied`` for the character's
+bodies (world excluded): a force (N) and a torque (N m), world coordinates, at each body's
+centre of mass.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from ._warp import resolve_device
+from .character import Character
+from .kernels import dynamics as K
+
+
+def _batch(name: str, a, width, n=None) -> np.ndarray:
+    """a as a C-contiguous float32 array of shape [N, *width]; a clear error otherwise."""
+    a = np.asarray(a)
+    width = (width,) if isinstance(width, int) else tuple(width)
+    if a.ndim != 1 + len(width) or a.shape[1:] != width or (n is not None and a.shape[0] != n):
+        want = f"[{'N' if n is None else n}, {', '.join(map(str, width))}]"
+        hint = " (one instance: add a leading axis, e.g. q[None])" if a.shape == width else ""
+        raise ValueError(f"{name} must have shape {want}, got {list(a.shape)}{hint}")
+    if not np.issubdtype(a.dtype, np.number):
+        raise ValueError(f"{name} must be numeric, got dtype {a.dtype}")
+    return np.ascontiguousarray(a, np.float32)
+
+
+class _Batch:
+    """One call: the device, the model on it, scratch for N instances and the uploaded inputs."""
+
+    def __init__(self, ch: Character, q, device):
+        if not isinstance(ch, Character):
+            raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
+        self.ch, self.dev = ch, resolve_device(device)
+        q = _batch("q", q, ch.nq)
+        self.n = q.shape[0]
+        self.m = ch.device_model(self.dev)
+        self.d = K.make_data(self.m, self.n, self.dev)
+        self.q = wp.array(q, dtype=float, device=self.dev)
+
+    def vec(self, name, a):
+        return wp.array(_batch(name, a, self.ch.nv, self.n), dtype=float, device=self.dev)
+
+    def xfrc(self, xfrc):
+        if xfrc is None:
+            return [wp.zeros((1, 1, 1), dtype=float, device=self.dev), 0]
+        return [wp.array(_batch("xfrc", xfrc, (self.ch.nbody, 6), self.n), dtype=float, device=self.dev), 1]
+
+    def out(self, *shape):
+        return wp.zeros((self.n, *shape), dtype=float, device=self.dev)
+
+    def launch(self, kernel, *args):
+        wp.launch(kernel, dim=self.n, inputs=[self.m, self.d, self.q, *args], device=self.dev)
+
+
+def inverse_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> np.ndarray:
+    """Generalized forces tau [N, nv] that give accelerations qdd: M qdd + c - passive - J^T xfrc.
+
+    Equals MuJoCo's ``qfrc_inverse`` (constraints disabled) minus J^T xfrc_applied.
+    """
+    b = _Batch(ch, q, device)
+    tau = b.out(ch.nv)
+    b.launch(K.inverse_dynamics_kernel, b.vec("qd", qd), b.vec("qdd", qdd), *b.xfrc(xfrc), tau)
+    return tau.numpy()
+
+
+def mass_matrix(ch: Character, q, device=None) -> np.ndarray:
+    """Joint-space inertia M [N, nv, nv] including armature (MuJoCo's mj_fullM)."""
+    b = _Batch(ch, q, device)
+    M = b.out(ch.nv, ch.nv)
+    b.launch(K.mass_matrix_kernel, M)
+    return M.numpy()
+
+
+def forward_dynamics(ch: Character, q, qd, tau, xfrc=None, device=None) -> np.ndarray:
+    """Accelerations qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc) (MuJoCo's qacc, no constraints)."""
+    b = _Batch(ch, q, device)
+    qdd = b.out(ch.nv)
+    b.launch(K.forward_dynamics_kernel, b.vec("qd", qd), b.vec("tau", tau), *b.xfrc(xfrc), qdd)
+    return qdd.numpy()
+
+
+def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[np.ndarray, np.ndarray]:
+    """Free roots unactuated, joint accelerations given.
+
+    qdd [N, nv] gives the accelerations of every DOF except the free roots' (those rows are
+    ignored). Returns (qdd, tau): qdd with the root rows solved so that the roots need no
+    force, and the joint forces tau [N, nv] with zero root rows. For a fixed-base character
+    this is inverse dynamics.
+    """
+    b = _Batch(ch, q, device)
+    qdd_full, tau = b.vec("qdd", qdd), b.out(ch.nv)
+    b.launch(K.hybrid_dynamics_kernel, b.vec("qd", qd), qdd_full, *b.xfrc(xfrc), tau)
+    return qdd_full.numpy(), tau.numpy()
+
+
+def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
+    """World pose [N, nbody, 7] of each body (world excluded, MuJoCo's order): xyz (m), quaternion wxyz."""
+    b = _Batch(ch, q, device)
+    x = b.out(ch.nbody, 7)
+    b.launch(K.forward_kinematics_kernel, x)
+    return x.numpy()
