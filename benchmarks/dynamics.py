@@ -155,7 +155,7 @@ def main(argv=None):
         w = bench_warpanim(ch, q[:n], qd[:n], qdd[:n], tau[:n], dev)
         mw = bench_mujoco_warp(ch, q[:n], qd[:n], qdd[:n], tau[:n], dev) if cuda else None
         rows.append((n, w, mw))
-        print(f"N={n}: done", file=sys.stderr)
+        print(f"N={n}: warpanim {w}, MuJoCo Warp {mw}, MuJoCo CPU {mj} (s per instance)", flush=True)
     ns = lambda s: f"{s * 1e9:,.0f}"  # noqa: E731
     head = ("| N | warpanim inverse | warpanim mass matrix | warpanim forward | warpanim total "
             "| MuJoCo CPU inverse + forward | MuJoCo Warp inverse + forward |")
