@@ -157,19 +157,18 @@ def main(argv=None):
         rows.append((n, w, mw))
         print(f"N={n}: warpanim {w}, MuJoCo Warp {mw}, MuJoCo CPU {mj} (s per instance)", flush=True)
     ns = lambda s: f"{s * 1e9:,.0f}"  # noqa: E731
-    head = ("| N | warpanim inverse | warpanim mass matrix | warpanim forward | warpanim total "
-            "| MuJoCo CPU inverse + forward | MuJoCo Warp inverse + forward |")
-    lines = [head, "|" + "---|" * 7]
+    peer = lambda mw, k: ns(mw[k]) if mw else ("not installed" if cuda else "n/a (CPU run)")  # noqa: E731
+    lines = ["| N | warpanim inverse | warpanim mass matrix | warpanim forward | MuJoCo CPU inverse "
+             "| MuJoCo CPU forward | MuJoCo Warp inverse | MuJoCo Warp forward |", "|" + "---|" * 8]
     for n, w, mw in rows:
-        total = w["inverse"] + w["mass"] + w["forward"]
-        lines.append(f"| {n} | {ns(w['inverse'])} | {ns(w['mass'])} | {ns(w['forward'])} | {ns(total)} "
-                     f"| {ns(mj['inverse'] + mj['forward'])} "
-                     f"| {ns(mw['inverse'] + mw['forward']) if mw else 'not installed' if cuda else 'n/a (CPU run)'} |")
+        lines.append(f"| {n} | {ns(w['inverse'])} | {ns(w['mass'])} | {ns(w['forward'])} | {ns(mj['inverse'])} "
+                     f"| {ns(mj['forward'])} | {peer(mw, 'inverse')} | {peer(mw, 'forward')} |")
     cmd = "python benchmarks/dynamics.py " + " ".join(argv if argv is not None else sys.argv[1:])
     text = (f"\n## dynamics, {datetime.date.today()}, {dev_name}\n\n"
             f"`{cmd.strip()}`; model {ch.name} (nq {ch.nq}, nv {ch.nv}, {ch.nbody} bodies); warp "
             f"{wp.config.version}, mujoco {mujoco.__version__}. Nanoseconds per instance (lower is better); "
-            "MuJoCo CPU is one thread, per state.\n\n" + "\n".join(lines) + "\n")
+            "MuJoCo CPU is one thread, per state; "
+            "each forward (warpanim's and the peers') includes the mass matrix and its factorisation.\n\n" + "\n".join(lines) + "\n")
     print(text)
     if not args.no_results:
         with RESULTS.open("a") as f:

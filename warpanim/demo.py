@@ -82,17 +82,18 @@ def run_demo(instances: int = 1024, duration: float = 0.5, dt: float = 1e-3, dev
     c1, _, L1 = _com_and_angmom(ch, q1[finite], qd1[finite])
     ballistic = c0[finite] + v0[finite] * t + 0.5 * ch.gravity * t**2
     com_dev = np.linalg.norm(c1 - ballistic, axis=1).max()
-    drift = (np.linalg.norm(L1 - L0[finite], axis=1) / np.linalg.norm(L0[finite], axis=1)).max()
+    rel = np.linalg.norm(L1 - L0[finite], axis=1) / np.linalg.norm(L0[finite], axis=1)
+    drift, drift_median = rel.max(), np.median(rel)
     summary = dict(instances=instances, steps=steps, device=dev, wall_s=wall,
                    instance_steps_per_s=instances * steps / wall, com_deviation_m=com_dev,
-                   angmom_drift=drift, non_finite=int((~finite).sum()))
+                   angmom_drift=drift, angmom_drift_median=drift_median, non_finite=int((~finite).sum()))
     print(f"warpanim demo: {instances} passive humanoids ({ch.nv} DOF, {ch.body_mass[0].sum():.0f} kg) "
           f"tumbling in free fall for {t:g} s at dt = {dt * 1e3:g} ms on {dev}", file=out)
     print(f"  simulated         {steps} steps in {wall:.2f} s: {summary['instance_steps_per_s']:,.0f} "
           "instance-steps/s", file=out)
     print(f"  centre of mass    largest deviation from the ballistic path: {com_dev * 1e3:.2f} mm", file=out)
-    print(f"  angular momentum  about the CoM, largest relative drift: {drift * 100:.3f} % "
-          "(MuJoCo's mj_subtreeVel on warpanim's states)", file=out)
+    print(f"  angular momentum  about the CoM, relative drift: median {drift_median * 100:.3f} %, largest "
+          f"{drift * 100:.3f} % (MuJoCo's mj_subtreeVel on warpanim's states; first-order in dt)", file=out)
     print(f"  failed instances  {summary['non_finite']} (non-finite state)", file=out)
     print("  (ground contact, muscles and keyframed movements arrive with the simulation-step issue)", file=out)
     return summary
