@@ -30,6 +30,57 @@ from warpanim.kernels import dynamics as K
 RESULTS = pathlib.Path(__file__).with_name("RESULTS.md")
 
 
+# The factorisation choice, measured: kinematics + CRBA, then M x = 1 solved either with
+# warpanim's tree-sparse L^T D L (no fill-in) or with a dense Cholesky of the full M.
+@wp.kernel
+def sparse_solve_kernel(m: K.Model, d: K.Data, q: wp.array2d(dtype=float), out: wp.array(dtype=float)):
+    i = wp.tid()
+    K.kinematics(m, d, i, q)
+    K.mass_matrix(m, d, i)
+    for k in range(m.nv):
+        d.vec[k, i] = 1.0
+    K.factor(m, d, i)
+    K.solve(m, d, i)
+    out[i] = d.vec[0, i]
+
+
+@wp.kernel
+def dense_solve_kernel(m: K.Model, d: K.Data, q: wp.array2d(dtype=float), A: wp.array3d(dtype=float),
+                       out: wp.array(dtype=float)):
+    i = wp.tid()
+    K.kinematics(m, d, i, q)
+    K.mass_matrix(m, d, i)
+    n = m.nv
+    for k in range(n):  # expand the sparse rows into the dense lower triangle
+        for j in range(k + 1):
+            A[k, j, i] = 0.0
+        adr = m.dof_madr[k]
+        for p in range(m.dof_mnnz[k]):
+            A[k, m.m_col[adr + p], i] = d.M[adr + p, i]
+    for j in range(n):  # Cholesky, lower triangle in place
+        s = A[j, j, i]
+        for k in range(j):
+            s -= A[j, k, i] * A[j, k, i]
+        A[j, j, i] = wp.sqrt(s)
+        for r in range(j + 1, n):
+            t = A[r, j, i]
+            for k in range(j):
+                t -= A[r, k, i] * A[j, k, i]
+            A[r, j, i] = t / A[j, j, i]
+    for r in range(n):  # L y = 1, then L^T x = y
+        t = float(1.0)
+        for k in range(r):
+            t -= A[r, k, i] * d.vec[k, i]
+        d.vec[r, i] = t / A[r, r, i]
+    for rr in range(n):
+        r = n - 1 - rr
+        t = d.vec[r, i]
+        for k in range(r + 1, n):
+            t -= A[k, r, i] * d.vec[k, i]
+        d.vec[r, i] = t / A[r, r, i]
+    out[i] = d.vec[0, i]
+
+
 def timeit(fn, sync, min_time=0.3):
     """Seconds per call of fn: one warm-up call, then enough calls to fill min_time; best of 3."""
     fn()
@@ -82,11 +133,17 @@ def bench_warpanim(ch, q, qd, qdd, tau, dev):
         "mass": (K.mass_matrix_kernel, [m, d, q_, dense]),
         "forward": (K.forward_dynamics_kernel, [m, d, q_, qd_, tau_, nox, 0, out]),
     }
+    cuda = wp.get_device(dev).is_cuda
+    A = (wp.zeros((ch.nv, ch.nv, n), dtype=float, device=dev) if cuda
+         else wp.zeros((n, ch.nv, ch.nv), dtype=float, device=dev).transpose((1, 2, 0)))
+    x = wp.zeros(n, dtype=float, device=dev)
+    launches["sparse_solve"] = (sparse_solve_kernel, [m, d, q_, x])
+    launches["dense_solve"] = (dense_solve_kernel, [m, d, q_, A, x])
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
     res = {}
     for name, (kernel, args) in launches.items():
         fn = lambda k=kernel, a=args: wp.launch(k, dim=n, inputs=a, device=dev)  # noqa: E731
-        if wp.get_device(dev).is_cuda:
+        if cuda:
             fn()
             with wp.ScopedCapture(device=dev) as cap:
                 fn()
@@ -159,10 +216,12 @@ def main(argv=None):
     ns = lambda s: f"{s * 1e9:,.0f}"  # noqa: E731
     peer = lambda mw, k: ns(mw[k]) if mw else ("not installed" if cuda else "n/a (CPU run)")  # noqa: E731
     lines = ["| N | warpanim inverse | warpanim mass matrix | warpanim forward | MuJoCo CPU inverse "
-             "| MuJoCo CPU forward | MuJoCo Warp inverse | MuJoCo Warp forward |", "|" + "---|" * 8]
+             "| MuJoCo CPU forward | MuJoCo Warp inverse | MuJoCo Warp forward "
+             "| CRBA + tree-sparse LTDL solve | CRBA + dense Cholesky solve |", "|" + "---|" * 10]
     for n, w, mw in rows:
         lines.append(f"| {n} | {ns(w['inverse'])} | {ns(w['mass'])} | {ns(w['forward'])} | {ns(mj['inverse'])} "
-                     f"| {ns(mj['forward'])} | {peer(mw, 'inverse')} | {peer(mw, 'forward')} |")
+                     f"| {ns(mj['forward'])} | {peer(mw, 'inverse')} | {peer(mw, 'forward')} "
+                     f"| {ns(w['sparse_solve'])} | {ns(w['dense_solve'])} |")
     cmd = "python benchmarks/dynamics.py " + " ".join(argv if argv is not None else sys.argv[1:])
     text = (f"\n## dynamics, {datetime.date.today()}, {dev_name}\n\n"
             f"`{cmd.strip()}`; model {ch.name} (nq {ch.nq}, nv {ch.nv}, {ch.nbody} bodies); warp "
