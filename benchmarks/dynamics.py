@@ -28,6 +28,8 @@ from warpanim._warp import resolve_device
 from warpanim.kernels import dynamics as K
 
 RESULTS = pathlib.Path(__file__).with_name("RESULTS.md")
+sys.path.insert(0, str(pathlib.Path(__file__).parents[1] / "tests"))
+from mjref import random_states  # noqa: E402  (the tests' states: the same generator)
 
 
 # The factorisation choice, measured: kinematics + CRBA, then M x = 1 solved either with
@@ -102,21 +104,6 @@ def timeit(fn, sync, min_time=0.3):
         sync()
         best = min(best, time.perf_counter() - t0)
     return min(best, dt) / reps
-
-
-def random_states(ch, n, seed=0):
-    rng = np.random.default_rng(seed)
-    m = ch.mj_model
-    q = np.tile(m.qpos0, (n, 1))
-    for j in range(m.njnt):
-        a = m.jnt_qposadr[j]
-        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
-            q[:, a:a + 3] = rng.uniform(-1, 1, (n, 3))
-            quat = rng.normal(size=(n, 4))
-            q[:, a + 3:a + 7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-        else:
-            q[:, a] += rng.uniform(-0.5, 0.5, n)
-    return q, rng.normal(size=(n, m.nv)), rng.normal(size=(n, m.nv)), rng.normal(scale=5, size=(n, m.nv))
 
 
 def bench_warpanim(ch, q, qd, qdd, tau, dev):
@@ -205,7 +192,8 @@ def main(argv=None):
     sizes = [int(s) for s in (args.sizes or ("1,16,256,4096,16384,65536" if cuda else "1,16,256,4096")).split(",")]
     ch = wa.load_character(args.model)
     dev_name = wp.get_device(dev).name if cuda else f"CPU ({platform.processor() or platform.machine()}, 1 thread)"
-    q, qd, qdd, tau = random_states(ch, max(sizes))
+    q, qd, qdd = random_states(ch, max(sizes), np.random.default_rng(0))
+    tau = np.random.default_rng(1).normal(scale=5, size=qd.shape)
     mj = bench_mujoco_cpu(ch, q, qd, qdd, tau)
     rows = []
     for n in sizes:

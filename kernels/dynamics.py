@@ -298,6 +298,26 @@ def solve(m: Model, d: Data, i: int):
 
 
 @wp.func
+def forward(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+            tau: wp.array2d(dtype=float), with_tau: int, xfrc: wp.array3d(dtype=float), with_xfrc: int,
+            qdd: wp.array2d(dtype=float)):
+    """qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc), tau taken as 0 unless with_tau."""
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
+    for k in range(m.nv):
+        t = -d.vec[k, i]
+        if with_tau:
+            t += tau[i, k]
+        d.vec[k, i] = t
+    mass_matrix(m, d, i)
+    factor(m, d, i)
+    solve(m, d, i)
+    for k in range(m.nv):
+        qdd[i, k] = d.vec[k, i]
+
+
+@wp.func
 def free_root_dof(m: Model, root: int):
     """First DOF of the free joint of a tree's root body, or -1 for a fixed base."""
     if m.body_jntnum[root] > 0:
@@ -405,17 +425,7 @@ def forward_dynamics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: w
                             tau: wp.array2d(dtype=float), xfrc: wp.array3d(dtype=float), with_xfrc: int,
                             qdd: wp.array2d(dtype=float)):
     """qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc)."""
-    i = wp.tid()
-    kinematics(m, d, i, q)
-    com_velocity(m, d, i, qd)
-    rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
-    for k in range(m.nv):
-        d.vec[k, i] = tau[i, k] - d.vec[k, i]
-    mass_matrix(m, d, i)
-    factor(m, d, i)
-    solve(m, d, i)
-    for k in range(m.nv):
-        qdd[i, k] = d.vec[k, i]
+    forward(m, d, wp.tid(), q, qd, tau, 1, xfrc, with_xfrc, qdd)
 
 
 @wp.kernel

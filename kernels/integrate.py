@@ -6,7 +6,7 @@ angular velocity over dt (the exponential map, as MuJoCo's mj_integratePos) and 
 
 import warp as wp
 
-from .dynamics import FREE, Data, Model, com_velocity, factor, kinematics, mass_matrix, rne, solve
+from .dynamics import FREE, Data, Model, forward
 
 
 @wp.func
@@ -41,14 +41,5 @@ def passive_step_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.ar
     """One step of the unactuated character (gravity, damping, springs, xfrc; no contact yet):
     q, qd updated in place, qdd [N, nv] the accelerations used."""
     i = wp.tid()
-    kinematics(m, d, i, q)
-    com_velocity(m, d, i, qd)
-    rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
-    for k in range(m.nv):
-        d.vec[k, i] = -d.vec[k, i]
-    mass_matrix(m, d, i)
-    factor(m, d, i)
-    solve(m, d, i)
-    for k in range(m.nv):
-        qdd[i, k] = d.vec[k, i]
+    forward(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc, qdd)
     integrate(m, i, q, qd, qdd, dt)
