@@ -68,6 +68,10 @@ class Model:
     m_col: wp.array(dtype=int)  # column (ancestor DOF) of each stored entry
     qpos0: wp.array(dtype=float)
     qpos_spring: wp.array(dtype=float)
+    nsp: int  # support points
+    sp_body: wp.array(dtype=int)
+    sp_pos: wp.array2d(dtype=wp.vec3)  # [V, nsp] centre in the body frame, m
+    sp_radius: wp.array2d(dtype=float)  # [V, nsp] m
 
 
 @wp.struct
@@ -304,6 +308,14 @@ def forward(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2
     """qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc), tau taken as 0 unless with_tau."""
     kinematics(m, d, i, q)
     com_velocity(m, d, i, qd)
+    accelerations(m, d, i, q, qd, tau, with_tau, xfrc, with_xfrc, qdd)
+
+
+@wp.func
+def accelerations(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                  tau: wp.array2d(dtype=float), with_tau: int, xfrc: wp.array3d(dtype=float), with_xfrc: int,
+                  qdd: wp.array2d(dtype=float)):
+    """``forward`` after kinematics and com_velocity of this q, qd."""
     rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
     for k in range(m.nv):
         t = -d.vec[k, i]
@@ -484,6 +496,10 @@ def make_model(ch, device) -> Model:
     m.dof_armature, m.dof_damping = f32(ch.dof_armature), f32(ch.dof_damping)
     m.dof_madr, m.dof_mnnz, m.m_col = i32(madr), i32(mnnz), i32(col)
     m.qpos0, m.qpos_spring = f32(ch.qpos0), f32(ch.qpos_spring)
+    m.nsp = len(ch.support_point_names)
+    m.sp_body = i32(ch.support_body if m.nsp else [0])
+    m.sp_pos = f32(ch.support_pos if m.nsp else np.zeros((1, 1, 3)), wp.vec3)
+    m.sp_radius = f32(ch.support_radius if m.nsp else np.zeros((1, 1)))
     return m
 
 

@@ -10,6 +10,7 @@ See README.md and DESIGN.md for the conventions (MuJoCo's qpos/qvel layout, SI u
 from . import _warp  # noqa: F401  (quiet Warp before anything compiles)
 from . import dynamics
 from .character import Character, CharacterError, load_character
+from .simulation import ContactParams, Simulation
 
-__all__ = ["Character", "CharacterError", "dynamics", "load_character"]
+__all__ = ["Character", "CharacterError", "ContactParams", "Simulation", "dynamics", "load_character"]
 __version__ = "0.1.0"

@@ -1,0 +1,129 @@
+"""Throughput of the full simulation step against MuJoCo Warp and MuJoCo, same models, same run.
+
+    python benchmarks/step.py [--device cuda:0] [--sizes 1,64,1024,8192,65536] [--steps 100]
+
+Models: warpanim's humanoid and MuJoCo Warp's test humanoid (mujoco_warp/test_data/humanoid).
+warpanim runs its fused step (contact, hybrid inverse dynamics, muscles, forward dynamics,
+re-interpolation) at its stable dt = 1 ms, a chunk of ``--steps`` steps as one CUDA graph;
+MuJoCo Warp runs ``mjw.step`` at each model's own timestep, also captured; MuJoCo runs mj_step
+on one CPU thread. Reported: ns per character-step and simulated character-seconds per wall
+second (N dt / time per step). Prints a table and appends it to benchmarks/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import pathlib
+import sys
+import time
+
+import mujoco
+import numpy as np
+import warp as wp
+
+import warpanim as wa
+from warpanim._warp import resolve_device
+
+RESULTS = pathlib.Path(__file__).with_name("RESULTS.md")
+
+
+def _time(fn, sync, reps):
+    fn()
+    sync()
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        fn()
+    sync()
+    return (time.perf_counter() - t0) / reps
+
+
+def bench_warpanim(ch, n, dev, steps, dt=1e-3):
+    sim = wa.Simulation(ch, n, dt=dt, device=dev)
+    sync = lambda: wp.synchronize_device(dev)  # noqa: E731
+    reps = max(1, int(2000 // steps)) if wp.get_device(dev).is_cuda else 1
+    t = _time(lambda: sim.step(steps), sync, reps) / steps
+    failed = int((sim.status != 0).sum())
+    return t, dt, failed
+
+
+def bench_mujoco_warp(mjm, n, dev, steps):
+    try:
+        import mujoco_warp as mjw
+    except ImportError:
+        return None
+    with wp.ScopedDevice(dev):
+        m = mjw.put_model(mjm)
+        d = mjw.make_data(mjm, nworld=n, nconmax=48, njmax=256)
+
+        def chunk():
+            for _ in range(steps):
+                mjw.step(m, d)
+        chunk()
+        with wp.ScopedCapture() as cap:
+            chunk()
+        t = _time(lambda: wp.capture_launch(cap.graph), wp.synchronize, max(1, int(2000 // steps))) / steps
+    return t, mjm.opt.timestep
+
+
+def bench_mujoco_cpu(mjm, steps=2000):
+    d = mujoco.MjData(mjm)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(mjm, d)
+    return (time.perf_counter() - t0) / steps, mjm.opt.timestep
+
+
+def mjwarp_humanoid() -> pathlib.Path | None:
+    try:
+        import mujoco_warp
+    except ImportError:
+        return None
+    p = pathlib.Path(mujoco_warp.__file__).parent / "test_data" / "humanoid" / "humanoid.xml"
+    return p if p.is_file() else None
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default=None)
+    p.add_argument("--sizes", default=None)
+    p.add_argument("--steps", type=int, default=100, help="steps per captured chunk")
+    p.add_argument("--no-results", action="store_true")
+    args = p.parse_args(argv)
+    dev = resolve_device(args.device)
+    cuda = wp.get_device(dev).is_cuda
+    sizes = [int(s) for s in (args.sizes or ("1,64,1024,8192,65536" if cuda else "1,16,256")).split(",")]
+    models = [("warpanim humanoid", "humanoid")]
+    if mjwarp_humanoid():
+        models.append(("MuJoCo Warp humanoid", str(mjwarp_humanoid())))
+    lines = ["| model | N | warpanim ns / char-step | warpanim char-s / s | failed | MuJoCo Warp ns / char-step "
+             "| MuJoCo Warp char-s / s | warpanim / MuJoCo Warp (char-s / s) | MuJoCo CPU char-s / s (1 thread) |",
+             "|" + "---|" * 9]
+    for label, src in models:
+        ch = wa.load_character(src)
+        mjm = mujoco.MjModel.from_xml_path(ch.source)
+        cpu_t, cpu_dt = bench_mujoco_cpu(mjm)
+        for n in sizes:
+            t, dt, failed = bench_warpanim(ch, n, dev, args.steps)
+            mw = bench_mujoco_warp(mjm, n, dev, args.steps) if cuda else None
+            ours = n * dt / t
+            theirs = n * mw[1] / mw[0] if mw else None
+            row = (f"| {label} | {n} | {t / n * 1e9:,.1f} | {ours:,.0f} | {failed} | "
+                   + (f"{mw[0] / n * 1e9:,.1f} | {theirs:,.0f} | {ours / theirs:.2f}" if mw else "n/a | n/a | n/a")
+                   + f" | {cpu_dt / cpu_t:,.0f} |")
+            lines.append(row)
+            print(row, flush=True)
+    name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
+    cmd = "python benchmarks/step.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = (f"\n## step, {datetime.date.today()}, {name}\n\n`{cmd.strip()}`; warp {wp.config.version}, mujoco "
+            f"{mujoco.__version__}. warpanim at dt = 1 ms, MuJoCo Warp and MuJoCo at each model's timestep; "
+            f"chunks of {args.steps} steps captured as CUDA graphs. char-s / s: simulated character-seconds "
+            "per wall-clock second.\n\n" + "\n".join(lines) + "\n")
+    print(text)
+    if not args.no_results:
+        with RESULTS.open("a") as f:
+            f.write(text)
+
+
+if __name__ == "__main__":
+    main()

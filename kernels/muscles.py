@@ -1,0 +1,108 @@
+"""Muscle pairs (the paper's MusclePair / Muscle): one antagonistic pair per actuated DOF.
+
+Muscle 0 pulls in the DOF's positive direction, muscle 1 in the negative one. For DOF
+position p (rad or m) and velocity v:
+
+* StrainF(p) = peak * fl(p): peak torque (N m) times the force-length curve
+  fl = max(floor, 1 - 0.5 ((p - optimum) / width)^2), 1 at the optimum, 0.5 at +-width;
+* VFC(v_s), v_s the muscle's shortening velocity (v for muscle 0, -v for muscle 1), Hill's
+  force-velocity curve: (1 - x) / (1 + x / K) for x = v_s / vmax in [0, 1] (0 at vmax),
+  1.5 - 0.5 (1 + x) / (1 - 7.56 x / K) when lengthening (x < 0, rising to about 1.5), K = 0.25;
+* RelaxF(p): the passive muscle's elastic torque, pulling away from the limit it is
+  stretched toward, k (exp(x / scale) - 1) with x the depth past (limit - margin), growing
+  exponentially up to 2.5 scales past the limit and linearly beyond (muscle 0 resists the
+  lower limit, muscle 1 the upper);
+* strain in [0, 1] moves toward its target at most rise * dt up and fall * dt down per step.
+
+The active muscle is chosen by the sign of the needed force; its target strain is the one
+that force needs; the other relaxes toward 0 and acts elastically:
+RealF = AM.StrainF(p) AM.Strain AM.VFC(v) + PM.RelaxF(p).
+"""
+
+import warp as wp
+
+
+@wp.struct
+class Muscles:
+    """Per-DOF muscle parameters (peaks per variant [V, nv]; others [nv])."""
+
+    peak_pos: wp.array2d(dtype=float)
+    peak_neg: wp.array2d(dtype=float)
+    optimum: wp.array(dtype=float)
+    width: wp.array(dtype=float)
+    floor: wp.array(dtype=float)
+    vmax: wp.array(dtype=float)
+    rise: wp.array(dtype=float)
+    fall: wp.array(dtype=float)
+    relax_k: wp.array(dtype=float)
+    relax_margin: wp.array(dtype=float)
+    relax_scale: wp.array(dtype=float)
+    lower: wp.array(dtype=float)
+    upper: wp.array(dtype=float)
+
+
+@wp.func
+def force_length(mu: Muscles, k: int, p: float):
+    x = (p - mu.optimum[k]) / mu.width[k]
+    return wp.max(mu.floor[k], 1.0 - 0.5 * x * x)
+
+
+@wp.func
+def force_velocity(mu: Muscles, k: int, v_short: float):
+    x = v_short / mu.vmax[k]
+    f = float(0.0)
+    if x >= 1.0:
+        f = 0.0
+    elif x >= 0.0:
+        f = (1.0 - x) / (1.0 + x / 0.25)
+    else:
+        f = 1.5 - 0.5 * (1.0 + x) / (1.0 - 7.56 * x / 0.25)
+    return f
+
+
+@wp.func
+def relax(mu: Muscles, k: int, p: float, muscle: int):
+    """RelaxF of muscle 0 (>= 0, near the lower limit) or 1 (<= 0, near the upper limit).
+
+    Exponential from relax_margin inside the limit to 2.5 relax_scale past it, then linear
+    with the slope reached there (C1), so that the stiffness stays finite for the step."""
+    x = float(0.0)
+    sign = float(1.0)
+    if muscle == 0:
+        x = mu.lower[k] + mu.relax_margin[k] - p
+    else:
+        x = p - mu.upper[k] + mu.relax_margin[k]
+        sign = -1.0
+    s = mu.relax_scale[k]
+    xc = mu.relax_margin[k] + 2.5 * s
+    r = float(0.0)
+    if x > xc:
+        e = wp.exp(xc / s)
+        r = mu.relax_k[k] * (e - 1.0 + e * (x - xc) / s)
+    elif x > 0.0:
+        r = mu.relax_k[k] * (wp.exp(x / s) - 1.0)
+    return sign * r
+
+
+@wp.func
+def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel: float,
+                strain: wp.array3d(dtype=float), dt: float):
+    """The real force of DOF k for needed force ``need``; updates strain[i, k, :] in place."""
+    active = int(0)
+    sign = float(1.0)
+    peak = mu.peak_pos[v, k]
+    if need < 0.0:
+        active = 1
+        sign = -1.0
+        peak = mu.peak_neg[v, k]
+    passive = 1 - active
+    relax_force = relax(mu, k, p, passive)
+    cap = peak * force_length(mu, k, p) * force_velocity(mu, k, sign * vel)
+    target = float(0.0)
+    if cap > 0.0:
+        target = wp.clamp(sign * (need - relax_force) / cap, 0.0, 1.0)
+    s = strain[i, k, active]
+    s = wp.clamp(target, s - mu.fall[k] * dt, s + mu.rise[k] * dt)
+    strain[i, k, active] = wp.clamp(s, 0.0, 1.0)
+    strain[i, k, passive] = wp.max(strain[i, k, passive] - mu.fall[k] * dt, 0.0)
+    return sign * cap * strain[i, k, active] + relax_force

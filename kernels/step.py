@@ -1,0 +1,126 @@
+"""The simulation step (DESIGN.md, "One simulation step"), fused into one kernel, one thread per instance.
+
+1. ideal: the acceleration commanded by the last re-interpolation (``qdd_cmd``);
+2. kinematics, support points, contact forces (+ an external push) as per-body forces;
+3. hybrid inverse dynamics: joint accelerations qdd_cmd, free root unactuated -> needed forces;
+4. muscle pairs: real forces from the needed ones, strains updated;
+5. forward dynamics with the real forces and the external forces; semi-implicit Euler;
+6. re-interpolation: the next step's qdd_cmd from the actual p, p', p'' and the ideal at t + H;
+8. recording of q into the output frame, where this step ends on one.
+(Step 7, conditions, comes with the movements issue.) Instances are independent: a failed
+one (non-finite or runaway state) is frozen at its last finite state and flagged, and no other
+instance reads anything of it.
+"""
+
+import warp as wp
+
+from .contact import Contact, contact_forces
+from .dynamics import FREE, Data, Model, accelerations, com_velocity, hybrid, kinematics
+from .integrate import integrate
+from .muscles import Muscles, muscle_pair
+from .splines import reinterp_acc, spline_eval
+
+RUNAWAY_SPEED = wp.constant(1.0e3)  # rad/s or m/s: a DOF faster than this has blown up
+
+
+@wp.struct
+class State:
+    """What a step changes, per instance (leading axis N). Units: SI, rad."""
+
+    q: wp.array2d(dtype=float)  # [N, nq]
+    qd: wp.array2d(dtype=float)  # [N, nv]
+    qdd: wp.array2d(dtype=float)  # [N, nv] actual accelerations of the last step
+    qdd_cmd: wp.array2d(dtype=float)  # [N, nv] acceleration commanded for the next step
+    need: wp.array2d(dtype=float)  # [N, nv] forces inverse dynamics asked of the muscles
+    tau: wp.array2d(dtype=float)  # [N, nv] forces the muscles applied
+    strain: wp.array3d(dtype=float)  # [N, nv, 2] positive / negative muscle, in [0, 1]
+    t: wp.array(dtype=float)  # [N] simulated time, s
+    status: wp.array(dtype=int)  # [N] 0 running, 1 failed (non-finite or runaway state)
+    support: wp.array2d(dtype=int)  # [N, nsp] 1 where a support point touches
+    anchor: wp.array2d(dtype=wp.vec3)  # [N, nsp] stiction anchors, world, m
+    xfrc: wp.array3d(dtype=float)  # [N, nbody, 6] external forces of the step (contact + push)
+    seg_t: wp.array3d(dtype=float)  # [N, nv, S] spline segment start times, s
+    seg_c: wp.array3d(dtype=wp.vec4)  # [N, nv, S] segment coefficients
+    seg_n: wp.array2d(dtype=int)  # [N, nv] number of segments
+    hold: wp.array2d(dtype=float)  # [N, nv] value held outside the segments (last key)
+    end_t: wp.array2d(dtype=float)  # [N, nv] time of the last key, s
+    push_body: wp.array(dtype=int)  # [N] body (world excluded) pushed, -1 none
+    push_force: wp.array(dtype=wp.vec3)  # [N] N, world, at the body's CoM
+    push_start: wp.array(dtype=float)  # [N] s
+    push_end: wp.array(dtype=float)  # [N] s
+
+
+@wp.func
+def record(m: Model, st: State, i: int, frames: wp.array3d(dtype=float), slot: int, nq: int):
+    if slot >= 0:
+        for k in range(nq):
+            frames[slot, i, k] = st.q[i, k]
+
+
+@wp.kernel
+def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float, preview: float,
+                frames: wp.array3d(dtype=float), slot: int, nq: int):
+    i = wp.tid()
+    if st.status[i] != 0:
+        record(m, st, i, frames, slot, nq)
+        return
+    t = st.t[i]
+    # 2. kinematics, contact and push
+    kinematics(m, d, i, st.q)
+    com_velocity(m, d, i, st.qd)
+    for b in range(m.nbody - 1):
+        for k in range(6):
+            st.xfrc[i, b, k] = 0.0
+    contact_forces(m, c, d, i, st.support, st.anchor, st.xfrc)
+    pb = st.push_body[i]
+    if pb >= 0 and t >= st.push_start[i] and t < st.push_end[i]:
+        f = st.push_force[i]
+        for k in range(3):
+            st.xfrc[i, pb, k] = st.xfrc[i, pb, k] + f[k]
+    # 3. hybrid inverse dynamics with the commanded accelerations
+    hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc, 1, st.need)
+    # 4. muscles
+    v = i % m.nvariant
+    for k in range(m.nv):
+        j = m.dof_jnt[k]
+        if m.jnt_type[j] == FREE:
+            st.tau[i, k] = 0.0
+        else:
+            p = st.q[i, m.jnt_qposadr[j]]
+            st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt)
+    # 5. forward dynamics and integration, unless the state runs away
+    accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd)
+    ok = int(1)
+    for k in range(m.nv):
+        w = st.qd[i, k] + dt * st.qdd[i, k]
+        if not wp.isfinite(w) or wp.abs(w) > RUNAWAY_SPEED:
+            ok = 0
+    if ok == 0:
+        st.status[i] = 1
+        record(m, st, i, frames, slot, nq)
+        return
+    integrate(m, i, st.q, st.qd, st.qdd, dt)
+    t = t + dt
+    st.t[i] = t
+    # 6. re-interpolation toward the ideal state at t + H
+    for k in range(m.nv):
+        j = m.dof_jnt[k]
+        if m.jnt_type[j] != FREE:
+            ideal = spline_eval(st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t, i, k, t + preview)
+            st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], st.qdd[i, k], ideal,
+                                            preview, dt)
+    # 8. record
+    record(m, st, i, frames, slot, nq)
+
+
+@wp.kernel
+def set_dof_keys_kernel(st: State, k: int, nseg: int, seg_t: wp.array2d(dtype=float),
+                        seg_c: wp.array2d(dtype=wp.vec4), hold: wp.array(dtype=float), end_t: wp.array(dtype=float)):
+    """Replace DOF k's ideal trajectory by nseg segments ([N, S] arrays), then hold, from end_t [N]."""
+    i = wp.tid()
+    for s in range(nseg):
+        st.seg_t[i, k, s] = seg_t[i, s]
+        st.seg_c[i, k, s] = seg_c[i, s]
+    st.seg_n[i, k] = nseg
+    st.hold[i, k] = hold[i]
+    st.end_t[i, k] = end_t[i]

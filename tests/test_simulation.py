@@ -1,0 +1,303 @@
+"""wa.Simulation: muscles, splines and re-interpolation, contact, failure isolation, determinism.
+
+References are analytic (free fall, Hill's curves, statics) and the keys themselves.
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+
+import warpanim as wa
+from warpanim.kernels.muscles import Muscles, force_length, force_velocity, relax
+from warpanim.muscles import make_muscles, muscle_table
+from warpanim.splines import clamped_cubic, evaluate
+
+ARM = """<mujoco><worldbody><body name="arm" pos="0 0 1"><joint name="shoulder" axis="0 1 0" range="-150 150"
+  damping="0.1"/><geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.04" mass="2"/></body></worldbody>
+  <actuator><motor joint="shoulder" ctrlrange="-200 200"/></actuator></mujoco>"""
+KEY_T = np.array([0.4, 0.8, 1.3, 1.7])
+KEY_V = np.array([0.8, -0.5, 1.2, 0.0])
+
+
+@pytest.fixture(scope="module")
+def arm(tmp_path_factory):
+    p = tmp_path_factory.mktemp("arm") / "arm.xml"
+    p.write_text(ARM)
+    return wa.load_character(p)
+
+
+def _run_arm(ch, n, device, steps=2000):
+    sim = wa.Simulation(ch, n, dt=1e-3, device=device)
+    sim.set_keys("shoulder", KEY_T, np.tile(KEY_V, (n, 1)))
+    log = {k: [] for k in ("q", "qd", "tau", "strain", "need")}
+    for _ in range(steps):
+        sim.step(1)
+        for k in log:
+            log[k].append(getattr(sim, k).copy())
+    return sim, {k: np.array(v) for k, v in log.items()}
+
+
+def test_strong_arm_meets_every_key(arm, device):
+    ch = arm.with_variants(strength_scale=[0.25, 1.0])  # 50 and 200 N m
+    _, log = _run_arm(ch, 2, device)
+    at_keys = log["q"][np.round(KEY_T * 1000).astype(int) - 1, :, 0]  # [K, N]
+    assert np.abs(at_keys - KEY_V[:, None]).max() < 3e-3
+
+
+def test_weak_arm_lags_and_sags_within_its_limits(arm, device):
+    ch = arm.with_variants(strength_scale=[8 / 200])  # 8 N m against 4.9 N m of gravity at rest
+    sim, log = _run_arm(ch, 1, device)
+    at_keys = log["q"][np.round(KEY_T * 1000).astype(int) - 1, 0, 0]
+    assert np.abs(at_keys - KEY_V).max() > 0.1  # it cannot follow
+    t = muscle_table(ch)
+    p, v, tau, strain = log["q"][:, 0, 0], log["qd"][:, 0, 0], log["tau"][:, 0, 0], log["strain"][:, 0, 0]
+    # |torque| never above StrainF * VFC plus the passive torque (analytic curves, float64)
+    x = (p - t["optimum"][0]) / t["width"][0]
+    fl = np.maximum(t["floor"][0], 1 - 0.5 * x * x)
+    xs = np.abs(v) / t["vmax"][0]
+    fv_max = np.where(xs < 1, np.maximum((1 - xs) / (1 + xs / 0.25), 1.5 - 0.5 * (1 - xs) / (1 + 7.56 * xs / 0.25)),
+                      1.5)
+    relax_max = t["relax_stiffness"][0] * 1.01
+    assert np.all(np.abs(tau) <= 8 * fl * np.maximum(fv_max, 1.0) + relax_max + 1e-3)
+    assert np.abs(tau).max() > 4.0  # it did pull
+    # strain stays in [0, 1] and never changes faster than StrainSpd
+    assert strain.min() >= 0 and strain.max() <= 1
+    rate = np.abs(np.diff(strain, axis=0)) / 1e-3
+    assert rate.max() <= t["rise"][0] + 1e-3
+    assert strain.max() == pytest.approx(1.0)  # saturated while sagging
+
+
+def _curves(ch, p, v, device):
+    mu = make_muscles(ch, device)
+
+    @wp.kernel
+    def k(mu: Muscles, p: wp.array(dtype=float), v: wp.array(dtype=float),
+          out: wp.array2d(dtype=float)):
+        i = wp.tid()
+        out[i, 0] = force_length(mu, 0, p[i])
+        out[i, 1] = force_velocity(mu, 0, v[i])
+        out[i, 2] = relax(mu, 0, p[i], 0)
+        out[i, 3] = relax(mu, 0, p[i], 1)
+
+    out = wp.zeros((len(p), 4), dtype=float, device=device)
+    wp.launch(k, dim=len(p), inputs=[mu, wp.array(p.astype(np.float32), device=device),
+                                      wp.array(v.astype(np.float32), device=device), out], device=device)
+    return out.numpy()
+
+
+def test_muscle_curves(arm, device):
+    t = muscle_table(arm)
+    vmax, lo, hi = t["vmax"][0], t["lower"][0], t["upper"][0]
+    v = np.array([0.0, 0.25, 0.5, 1.0, 2.0, -0.25, -3.0]) * vmax
+    c = _curves(arm, np.zeros(len(v)), v, device)
+    x = v / vmax
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hill = np.where(x >= 1, 0, np.where(x >= 0, (1 - x) / (1 + x / 0.25),
+                                            1.5 - 0.5 * (1 + x) / (1 - 7.56 * x / 0.25)))
+    np.testing.assert_allclose(c[:, 1], hill, atol=1e-6)
+    assert c[1, 1] < c[0, 1] == 1.0 and c[3, 1] == 0.0 and 1.0 < c[5, 1] < c[6, 1] < 1.52
+    p = np.array([0.0, lo, hi, lo - 0.2, hi + 0.2, hi + 0.4])
+    c = _curves(arm, p, np.zeros(len(p)), device)
+    assert c[0, 0] == pytest.approx(1.0) and c[1, 0] == pytest.approx(0.5) and c[2, 0] == pytest.approx(0.5)
+    assert c[0, 2] == 0 and c[0, 3] == 0  # no passive torque mid-range
+    np.testing.assert_allclose(c[1, 2], t["relax_stiffness"][0], rtol=1e-5)  # at the limit
+    assert c[3, 2] > 10 * c[1, 2] and c[5, 3] < c[4, 3] < c[2, 3] < 0  # stiffening past the limits
+
+
+def test_force_velocity_lowers_torque_at_speed(arm, device):
+    """A muscle asked for its maximum while the arm already moves fast gives less than at rest."""
+    ch = arm.with_variants(strength_scale=[0.1])
+    sim = wa.Simulation(ch, 2, dt=1e-3, device=device)
+    sim.set_state(np.zeros((2, 1)), np.array([[0.0], [6.0]]))
+    sim.set_keys("shoulder", [0.1], np.array([[3.0], [3.0]]))  # far and fast: the muscle saturates
+    for _ in range(60):
+        sim.step(1)
+    assert sim.strain[:, 0, 0].min() == pytest.approx(1.0)
+    tau = sim.tau[:, 0]
+    assert tau[1] < 0.8 * tau[0]
+
+
+def _key_errors(ch, preview, device):
+    sim = wa.Simulation(ch, 1, dt=1e-3, device=device, preview=preview)
+    sim.set_keys("shoulder", KEY_T, KEY_V[None])
+    errs, done = [], 0
+    for s in np.round(KEY_T * 1000).astype(int):
+        sim.step(s - done)
+        done = s
+        errs.append(sim.q[0, 0] - KEY_V[len(errs)])
+    sim.step(300)
+    return np.abs(errs), abs(sim.q[0, 0] - KEY_V[-1])
+
+
+def test_reinterpolation_with_unlimited_muscles_reproduces_the_keys(arm, device):
+    """The re-fitted quintic lags the spline by an amount proportional to the preview H: within
+    DESIGN.md's 0.001 rad at H = 40 ms, and converging as H shrinks; afterwards it holds."""
+    ch = arm.with_variants(strength_scale=[1e4])  # 2e6 N m: effectively unlimited
+    e40, hold = _key_errors(ch, 0.04, device)
+    assert e40.max() < 1e-3 and hold < 1e-4
+    e80, _ = _key_errors(ch, 0.08, device)
+    e20, _ = _key_errors(ch, 0.02, device)
+    assert e20.max() < e40.max() / 1.5 < e80.max() / 2.25
+
+
+def test_clamped_spline_through_keys():
+    t = np.array([[0.0, 0.3, 0.7, 1.2]])
+    p = np.array([[0.1, 0.5, -0.2, 0.4]])
+    coef = clamped_cubic(t, p, np.array([1.5]))
+    for j, x in enumerate(t[0]):
+        np.testing.assert_allclose(evaluate(coef, t, x)[0, 0], p[0, j], atol=1e-12)
+    np.testing.assert_allclose(evaluate(coef, t, 0.0)[0, 1], 1.5)  # starts with the current velocity
+    np.testing.assert_allclose(evaluate(coef, t, 1.2)[0, 1], 0.0, atol=1e-12)  # ends at rest
+    for x in t[0, 1:-1]:  # C2 at interior knots
+        lo, hi = evaluate(coef, t, x - 1e-9)[0], evaluate(coef, t, x + 1e-9)[0]
+        np.testing.assert_allclose(lo[1:], hi[1:], atol=1e-5)
+
+
+BOX = """<mujoco><worldbody><body name="box" pos="0 0 {z}"><freejoint/>
+  <geom type="box" size="0.15 0.1 0.05" mass="10"/></body></worldbody></mujoco>"""
+
+
+def test_free_fall_matches_half_g_t_squared(write_mjcf, device):
+    ch = wa.load_character(write_mjcf(BOX.format(z=10.0)))
+    sim = wa.Simulation(ch, 1, dt=1e-3, device=device)
+    sim.step(500)
+    t = 0.5
+    # semi-implicit Euler: z = z0 - g dt^2 n (n + 1) / 2 exactly; within dt of 1/2 g t^2
+    n = 500
+    np.testing.assert_allclose(sim.q[0, 2], 10.0 - 9.81 * 1e-6 * n * (n + 1) / 2, atol=1e-4)
+    assert abs(sim.q[0, 2] - (10.0 - 0.5 * 9.81 * t * t)) < 9.81 * t * 1e-3
+    assert not sim.support.any()
+
+
+def test_box_dropped_comes_to_rest_without_drift(write_mjcf, device):
+    ch = wa.load_character(write_mjcf(BOX.format(z=0.3)))
+    sim = wa.Simulation(ch, 1, dt=1e-3, device=device)
+    sim.set_state(np.array([[0, 0, 0.3, np.cos(0.1), np.sin(0.1), 0, 0]]), np.array([[0.5, 0, 0, 0, 1, 0]]))
+    sim.step(2000)
+    q1 = sim.q.copy()
+    sim.step(1000)
+    assert np.abs(sim.q - q1).max() < 1e-5  # no drift, no jitter in the last second
+    assert np.abs(sim.qd).max() < 1e-3
+    # resting flat on its face: penetration m g / (4 k)
+    np.testing.assert_allclose(sim.q[0, 2], 0.05 - 10 * 9.81 / (4 * wa.ContactParams().stiffness), atol=2e-4)
+    assert sim.support.sum() == 4
+
+
+def test_box_on_static_box(write_mjcf, device):
+    ch = wa.load_character(write_mjcf(BOX.format(z=0.6)))
+    table = wa.ContactParams(boxes=[((0, 0, 0.2), (0.5, 0.5, 0.2))])
+    sim = wa.Simulation(ch, 1, dt=1e-3, device=device, contact=table)
+    sim.step(2000)
+    assert sim.q[0, 2] == pytest.approx(0.4 + 0.05, abs=1e-3)  # on the table top, not the floor
+    assert np.abs(sim.qd).max() < 1e-3
+
+
+def test_humanoid_stands_holding_its_pose(humanoid, device):
+    sim = wa.Simulation(humanoid, 2, dt=1e-3, device=device)
+    q0 = sim.q.copy()
+    sim.step(3000)
+    assert np.all(sim.status == 0)
+    assert np.abs(sim.q[:, 7:] - q0[:, 7:]).max() < 0.02  # joints hold
+    assert np.abs(sim.q[:, 2] - q0[:, 2]).max() < 0.01  # the pelvis stays up
+    feet = [k for k, n in enumerate(humanoid.support_point_names) if n.startswith("foot_")]
+    others = np.setdiff1d(np.arange(len(humanoid.support_point_names)), feet)
+    left = [k for k in feet if humanoid.support_point_names[k].startswith("foot_l")]
+    right = np.setdiff1d(feet, left)
+    assert sim.support[:, left].any(1).all() and sim.support[:, right].any(1).all()
+    assert not sim.support[:, others].any()  # only the feet touch
+    # muscles carry the weight within their strength
+    assert np.all(np.abs(sim.tau[:, 6:]) <= np.maximum(humanoid.strength_pos, humanoid.strength_neg)[0, 6:] * 1.5)
+
+
+def test_passive_humanoid_collapses_like_a_ragdoll(humanoid, device):
+    ch = humanoid.with_variants(strength_scale=[1e-9])
+    sim = wa.Simulation(ch, 1, dt=1e-3, device=device)
+    sim.step(3000)
+    assert sim.status[0] == 0 and np.all(np.isfinite(sim.q))
+    assert sim.q[0, 2] < 0.4  # down on the ground
+    assert np.abs(sim.qd).max() < 5.0  # settled, not exploding
+    assert sim.support.sum() > 4
+
+
+def test_landing_from_a_drop_stays_stable(humanoid, device):
+    """Dropped from 30 cm in a rigid keyframed pose: no blow-up and bounded penetration for 3 s.
+    (Absorbing the landing and keeping balance is the work of movements, not of the step.)"""
+    sim = wa.Simulation(humanoid, 1, dt=1e-3, device=device)
+    q = sim.q.copy()
+    q[0, 2] += 0.3
+    sim.set_state(q, np.zeros((1, humanoid.nv)))
+    lowest = np.inf
+    for _ in range(60):
+        sim.step(50)
+        x = wa.dynamics.forward_kinematics(humanoid, sim.q, device=device)[0]
+        foot = humanoid.body_names.index("foot_l")
+        lowest = min(lowest, x[foot, 2] - 0.068)  # the sole is 68 mm below the ankle
+        assert sim.status[0] == 0 and np.abs(sim.qd).max() < 30.0
+    assert lowest > -0.02
+
+
+def test_push_moves_the_pushed_instance_only(humanoid, device):
+    sim = wa.Simulation(humanoid, 2, dt=1e-3, device=device)
+    sim.push("torso", np.array([[0, 0, 0], [150.0, 0, 0]]), start=0.1, duration=0.2)
+    sim.step(400)
+    assert sim.qd[1, 0] > 0.05 + abs(sim.qd[0, 0])
+
+
+def test_nan_instance_is_frozen_and_others_are_untouched(humanoid, device):
+    def run(poison):
+        sim = wa.Simulation(humanoid, 3, dt=1e-3, device=device, fps=50)
+        q = sim.q.copy()
+        q[:, 7:] += np.array([0.02, -0.03, 0.01])[:, None]
+        if poison:
+            q[1, 9] = np.nan
+        sim.set_state(q, np.zeros((3, humanoid.nv)))
+        sim.set_keys("knee_flex_l", [0.2, 0.4], np.tile([0.5, 0.2], (3, 1)))
+        sim.step(150)
+        sim.step(150)
+        return sim
+    a, b = run(False), run(True)
+    assert list(b.status) == [0, 1, 0]
+    np.testing.assert_array_equal(a.q[[0, 2]], b.q[[0, 2]])  # bit for bit
+    np.testing.assert_array_equal(a.frames()[1][:, [0, 2]], b.frames()[1][:, [0, 2]])
+
+
+def test_same_inputs_give_bitwise_identical_results(humanoid, device):
+    def run():
+        sim = wa.Simulation(humanoid, 4, dt=1e-3, device=device, fps=30)
+        sim.set_keys("hip_flex_r", [0.3, 0.6], np.tile([0.6, 0.0], (4, 1)))
+        sim.step(200)
+        sim.step(100)
+        return sim.q, sim.frames()[1]
+    (q1, f1), (q2, f2) = run(), run()
+    np.testing.assert_array_equal(q1, q2)
+    np.testing.assert_array_equal(f1, f2)
+
+
+def test_frames_are_recorded_at_fps(arm, device):
+    sim = wa.Simulation(arm, 2, dt=1e-3, device=device, fps=100)
+    sim.set_keys("shoulder", [0.2], np.array([[1.0], [0.5]]))
+    sim.step(25)
+    sim.step(25)
+    at_50 = sim.q.copy()
+    sim.step(5)
+    times, q = sim.frames()
+    np.testing.assert_allclose(times, np.arange(1, 6) * 0.01)
+    assert q.shape == (5, 2, 1)
+    np.testing.assert_array_equal(q[-1], at_50)  # step 50 is a frame; the last 5 steps are not
+    assert sim.time == pytest.approx(0.055)
+
+
+def test_simulation_errors(humanoid, arm, device):
+    with pytest.raises(ValueError, match="num_instances"):
+        wa.Simulation(humanoid, 0, device=device)
+    sim = wa.Simulation(arm, 2, device=device)
+    with pytest.raises(KeyError, match="no DOF 'elbow'"):
+        sim.set_keys("elbow", [0.1], np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="strictly increasing"):
+        sim.set_keys("shoulder", [0.2, 0.1], np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"values must have shape \[2, K\]"):
+        sim.set_keys("shoulder", [0.2], np.zeros((3, 1)))
+    with pytest.raises(ValueError, match="free root"):
+        wa.Simulation(humanoid, 1, device=device).set_keys("root_x", [0.1], np.zeros((1, 1)))
+    with pytest.raises(ValueError, match="contact friction"):
+        wa.Simulation(arm, 1, device=device, contact=wa.ContactParams(friction=-1))

@@ -1,0 +1,253 @@
+"""``wa.Simulation``: N instances of one character, stepped on the device.
+
+    sim = wa.Simulation(ch, num_instances=N, dt=1e-3, device=None)   # ground plane at z = 0
+    sim.set_state(q, qd)                   # [N, nq], [N, nv]
+    sim.set_keys("knee_flex_l", times, values)   # times [K] or [N, K] s from now, values [N, K]
+    sim.step(n)                            # n steps; on CUDA one captured graph per chunk
+    sim.q, sim.qd, sim.tau, sim.strain, sim.support, sim.time, sim.status
+
+The character model and the muscle table are uploaded once; the state (q, qd, strains,
+spline segments, contacts, pushes) lives on the device and nothing in a step reads back to
+the host. Output frames (q at ``fps``) are recorded on the device and fetched by ``frames()``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import warp as wp
+
+from ._warp import resolve_device
+from .character import Character
+from .kernels.contact import Contact
+from .kernels.dynamics import make_data
+from .kernels.step import State, set_dof_keys_kernel, step_kernel
+from .muscles import make_muscles
+from .splines import clamped_cubic
+
+
+@dataclasses.dataclass
+class ContactParams:
+    """Contact with the ground and static boxes, per scene.
+
+    Defaults, for dt = 1 ms and the 70 kg humanoid: a standing body needs a rotational contact
+    stiffness (sum of k x^2 over its sole points) well above m g h, or the rigid posture tips
+    over on its springs like an inverted pendulum: 1e5 N/m per point gives about 5x (0.4 mm of
+    penetration standing); damping is limited by the explicit step on a light foot (c dt / m < 2).
+    """
+
+    stiffness: float = 1.0e5  # N/m per support point
+    damping: float = 200.0  # N s/m per support point
+    friction: float = 0.9  # Coulomb coefficient
+    tangent_stiffness: float = 1.0e5  # N/m, stiction spring
+    tangent_damping: float = 200.0  # N s/m
+    ground: bool = True  # the plane z = ground_z
+    ground_z: float = 0.0
+    boxes: list = dataclasses.field(default_factory=list)  # (center xyz, half sizes xyz, quat wxyz or None)
+
+    def validate(self):
+        for k in ("stiffness", "damping", "friction", "tangent_stiffness", "tangent_damping"):
+            if not (np.isfinite(getattr(self, k)) and getattr(self, k) >= 0):
+                raise ValueError(f"contact {k} must be finite and >= 0, got {getattr(self, k)}")
+        if self.tangent_stiffness <= 0:
+            raise ValueError("contact tangent_stiffness must be > 0")
+        for j, box in enumerate(self.boxes):
+            if len(box) not in (2, 3) or np.any(np.asarray(box[1], float) <= 0):
+                raise ValueError(f"contact box {j} must be (center, half sizes > 0[, quat wxyz])")
+
+
+class Simulation:
+    """N instances of one character on one device (see module docstring).
+
+    preview: the re-interpolation horizon H (s). fps: output frames per second (None: none).
+    max_keys: the most keys a DOF's ideal trajectory holds at once.
+    """
+
+    def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
+                 preview: float = 0.08, fps: float | None = None, contact: ContactParams | None = None,
+                 max_keys: int = 16):
+        if not isinstance(ch, Character):
+            raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
+        if int(num_instances) < 1:
+            raise ValueError(f"num_instances must be >= 1, got {num_instances}")
+        if not dt > 0 or not preview > dt:
+            raise ValueError(f"need dt > 0 and preview > dt, got dt={dt}, preview={preview}")
+        self.ch, self.n, self.dt, self.preview = ch, int(num_instances), float(dt), float(preview)
+        self.device = resolve_device(device)
+        self.max_keys = int(max_keys)
+        self.frame_every = None if fps is None else max(1, int(round(1.0 / (fps * dt))))
+        self._frames, self._frame_steps = [], []
+        self._graphs = {}
+        self.steps = 0
+        dev, n, nv = self.device, self.n, ch.nv
+        self._m = ch.device_model(dev)
+        self._mu = make_muscles(ch, dev)
+        self._d = make_data(self._m, n, dev)
+        self._c = self._contact((contact or ContactParams()))
+        z = lambda shape, dt=float: wp.zeros(shape, dtype=dt, device=dev)  # noqa: E731
+        st = State()
+        st.q, st.qd, st.qdd, st.qdd_cmd = z((n, ch.nq)), z((n, nv)), z((n, nv)), z((n, nv))
+        st.need, st.tau, st.strain = z((n, nv)), z((n, nv)), z((n, nv, 2))
+        st.t, st.status = z(n), z(n, int)
+        nsp = max(len(ch.support_point_names), 1)
+        st.support, st.anchor = z((n, nsp), int), z((n, nsp), wp.vec3)
+        st.xfrc = z((n, ch.nbody, 6))
+        st.seg_t, st.seg_c = z((n, nv, self.max_keys)), z((n, nv, self.max_keys), wp.vec4)
+        st.seg_n, st.hold, st.end_t = z((n, nv), int), z((n, nv)), z((n, nv))
+        st.push_body = wp.full(n, -1, dtype=int, device=dev)
+        st.push_force, st.push_start, st.push_end = z(n, wp.vec3), z(n), z(n)
+        self._st = st
+        self._frame_buf = z((1, 1, 1))
+        q0 = np.tile(ch.mj_model.qpos0, (n, 1))
+        self.set_state(q0, np.zeros((n, nv)))
+
+    def _contact(self, p: ContactParams) -> Contact:
+        p.validate()
+        c = Contact()
+        for k in ("stiffness", "damping", "tangent_stiffness", "tangent_damping", "friction", "ground_z"):
+            setattr(c, k, float(getattr(p, k)))
+        c.ground, c.nbox = int(p.ground), len(p.boxes)
+        boxes = p.boxes or [((0, 0, 0), (1, 1, 1), None)]
+        quat = [np.asarray(b[2] if len(b) > 2 and b[2] is not None else (1, 0, 0, 0), float) for b in boxes]
+        c.box_pos = wp.array(np.array([b[0] for b in boxes], np.float32), dtype=wp.vec3, device=self.device)
+        c.box_half = wp.array(np.array([b[1] for b in boxes], np.float32), dtype=wp.vec3, device=self.device)
+        c.box_rot = wp.array(np.array([(q / np.linalg.norm(q))[[1, 2, 3, 0]] for q in quat], np.float32),
+                             dtype=wp.quat, device=self.device)
+        return c
+
+    # ----------------------------------------------------------------------- state in and out
+
+    def set_state(self, q, qd):
+        """Set q [N, nq] and qd [N, nv]; every DOF's ideal becomes "hold this pose"; strains,
+        contacts and failure flags are cleared, time is kept."""
+        from .dynamics import _batch
+        q = _batch("q", q, self.ch.nq, self.n)
+        qd = _batch("qd", qd, self.ch.nv, self.n)
+        st = self._st
+        st.q.assign(q)
+        st.qd.assign(qd)
+        for a in (st.qdd, st.qdd_cmd, st.strain, st.support, st.status, st.seg_n, st.end_t):
+            a.zero_()
+        st.hold.assign(self._dof_positions(q))
+
+    def _dof_positions(self, q: np.ndarray) -> np.ndarray:
+        """Position of every velocity DOF [N, nv] (0 for a free joint's DOFs)."""
+        ch = self.ch
+        out = np.zeros((len(q), ch.nv), np.float32)
+        for j, t in enumerate(ch.jnt_type):
+            if t != 0:
+                out[:, ch.jnt_dofadr[j]] = q[:, ch.jnt_qposadr[j]]
+        return out
+
+    def set_keys(self, dof, times, values):
+        """The ideal trajectory of one DOF (name or index), from its current state through keys.
+
+        times [K] or [N, K]: s from now, increasing, > 0; values [N, K] (rad or m). The C2 cubic
+        spline starts at the DOF's current position and velocity and ends at rest on the last key,
+        which it holds after that.
+        """
+        ch = self.ch
+        k = ch.dof_index(dof)
+        if ch.jnt_type[ch.dof_jnt[k]] == 0:
+            raise ValueError(f"DOF '{ch.dof_names[k]}' belongs to the free root, which is unactuated")
+        values = np.asarray(values, float)
+        times = np.asarray(times, float)
+        if values.ndim == 1 and self.n == 1:
+            values = values[None]
+        if values.ndim != 2 or values.shape[0] != self.n:
+            raise ValueError(f"values must have shape [{self.n}, K], got {list(values.shape)}")
+        K = values.shape[1]
+        times = np.broadcast_to(times, (self.n, K)) if times.ndim == 1 else times
+        if times.shape != (self.n, K):
+            raise ValueError(f"times must have shape [{K}] or [{self.n}, {K}], got {list(np.shape(times))}")
+        if K < 1 or K > self.max_keys:
+            raise ValueError(f"between 1 and max_keys={self.max_keys} keys per DOF, got {K}")
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
+            raise ValueError("times and values must be finite")
+        if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
+            raise ValueError("key times must be > 0 (s from now) and strictly increasing")
+        j = ch.dof_jnt[k]
+        p0 = self._st.q.numpy()[:, ch.jnt_qposadr[j]].astype(float)
+        v0 = self._st.qd.numpy()[:, k].astype(float)
+        now = self._st.t.numpy().astype(float)
+        knots = np.hstack([np.zeros((self.n, 1)), times])
+        coef = clamped_cubic(knots, np.hstack([p0[:, None], values]), v0)
+        seg_t = np.zeros((self.n, self.max_keys), np.float32)
+        seg_c = np.zeros((self.n, self.max_keys, 4), np.float32)
+        seg_t[:, :K] = now[:, None] + knots[:, :-1]
+        seg_c[:, :K] = coef
+        dev = self.device
+        wp.launch(set_dof_keys_kernel, dim=self.n, device=dev, inputs=[
+            self._st, k, K, wp.array(seg_t, dtype=float, device=dev), wp.array(seg_c, dtype=wp.vec4, device=dev),
+            wp.array(values[:, -1].astype(np.float32), dtype=float, device=dev),
+            wp.array((now + times[:, -1]).astype(np.float32), dtype=float, device=dev)])
+
+    def push(self, body: str | int, force, start: float, duration: float):
+        """Push a body (name or index) with force [3] or [N, 3] (N, world, at its CoM) from
+        ``start`` (s of simulated time) for ``duration`` s. One push per instance at a time."""
+        b = self.ch.body_names.index(body) if isinstance(body, str) else int(body)
+        force = np.broadcast_to(np.asarray(force, np.float32), (self.n, 3))
+        st = self._st
+        st.push_body.fill_(b)
+        st.push_force.assign(np.ascontiguousarray(force))
+        st.push_start.fill_(float(start))
+        st.push_end.fill_(float(start + duration))
+
+    # ---------------------------------------------------------------------------- stepping
+
+    def step(self, n: int = 1):
+        """Advance every instance by n steps (one captured CUDA graph per chunk on CUDA)."""
+        n = int(n)
+        if n < 1:
+            return
+        slots = []
+        if self.frame_every:
+            slots = [(s, (s - self.steps - 1)) for s in range(self.steps + 1, self.steps + n + 1)
+                     if s % self.frame_every == 0]
+        nframes = len(slots)
+        key = (n, self.steps % self.frame_every if self.frame_every else 0)
+        if nframes and (self._frame_buf.shape[0] < nframes or self._frame_buf.shape[1] != self.n):
+            self._frame_buf = wp.zeros((nframes, self.n, self.ch.nq), dtype=float, device=self.device)
+            self._graphs.clear()
+        slot_of = {local: f for f, (_, local) in enumerate(slots)}
+        launches = [(step_kernel, [self._m, self._mu, self._c, self._st, self._d, self.dt, self.preview,
+                                   self._frame_buf, slot_of.get(k, -1), self.ch.nq]) for k in range(n)]
+        if wp.get_device(self.device).is_cuda:
+            graph = self._graphs.get(key)
+            if graph is None:
+                with wp.ScopedCapture(device=self.device) as cap:
+                    for kernel, args in launches:
+                        wp.launch(kernel, dim=self.n, inputs=args, device=self.device)
+                graph = self._graphs[key] = cap.graph
+            wp.capture_launch(graph)
+        else:
+            for kernel, args in launches:
+                wp.launch(kernel, dim=self.n, inputs=args, device=self.device)
+        if nframes:
+            self._frames.append(wp.clone(self._frame_buf[:nframes]))
+            self._frame_steps += [s for s, _ in slots]
+        self.steps += n
+
+    def frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """Recorded output frames: times [F] (s) and q [F, N, nq]."""
+        if not self._frames:
+            return np.zeros(0), np.zeros((0, self.n, self.ch.nq), np.float32)
+        return np.array(self._frame_steps) * self.dt, np.concatenate([f.numpy() for f in self._frames])
+
+    # ---------------------------------------------------------------------------- read-outs
+
+    q = property(lambda self: self._st.q.numpy(), doc="[N, nq] generalized positions")
+    qd = property(lambda self: self._st.qd.numpy(), doc="[N, nv] generalized velocities")
+    qdd = property(lambda self: self._st.qdd.numpy(), doc="[N, nv] accelerations of the last step")
+    tau = property(lambda self: self._st.tau.numpy(), doc="[N, nv] forces the muscles applied in the last step")
+    need = property(lambda self: self._st.need.numpy(), doc="[N, nv] forces inverse dynamics asked for")
+    strain = property(lambda self: self._st.strain.numpy(), doc="[N, nv, 2] muscle strains in [0, 1]")
+    support = property(lambda self: self._st.support.numpy()[:, :len(self.ch.support_point_names)].astype(bool),
+                       doc="[N, n_support_points] which support points touch")
+    status = property(lambda self: self._st.status.numpy(), doc="[N] 0 running, 1 failed (frozen)")
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self.steps * self.dt

@@ -1,0 +1,45 @@
+"""Host side of the ideal trajectories: C2 cubic splines through keys, vectorised over instances.
+
+A spline starts from the DOF's current actual state (position and velocity at t = 0, "now")
+and passes through the keys ⟨t_k, p_k⟩; it ends at rest on the last key (end slope 0), as
+DESIGN.md says of the ideal state past the last key. Interior knots are C2: a clamped cubic
+spline, solved for the knot slopes (one small linear system per instance).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def clamped_cubic(t: np.ndarray, p: np.ndarray, v0: np.ndarray) -> np.ndarray:
+    """Coefficients [N, K, 4] (a, b, c, d of a + b u + c u^2 + d u^3, u from each knot) of the
+    C2 cubic spline through knots t [N, K+1] (increasing), values p [N, K+1], start slope v0 [N]
+    and end slope 0."""
+    h = np.diff(t, axis=1)  # [N, K]
+    delta = np.diff(p, axis=1) / h
+    n, K = h.shape
+    # slopes m_0..m_K: m_0 = v0, m_K = 0, interior rows h_j m_{j-1} + 2(h_{j-1}+h_j) m_j + h_{j-1} m_{j+1} = rhs
+    A = np.zeros((n, K + 1, K + 1))
+    rhs = np.zeros((n, K + 1))
+    A[:, 0, 0] = A[:, K, K] = 1.0
+    rhs[:, 0] = v0
+    for j in range(1, K):
+        A[:, j, j - 1] = h[:, j]
+        A[:, j, j] = 2 * (h[:, j - 1] + h[:, j])
+        A[:, j, j + 1] = h[:, j - 1]
+        rhs[:, j] = 3 * (h[:, j] * delta[:, j - 1] + h[:, j - 1] * delta[:, j])
+    m = np.linalg.solve(A, rhs[..., None])[..., 0]
+    m0, m1 = m[:, :-1], m[:, 1:]
+    return np.stack([p[:, :-1], m0, (3 * delta - 2 * m0 - m1) / h, (m0 + m1 - 2 * delta) / h**2], axis=-1)
+
+
+def evaluate(coef: np.ndarray, t: np.ndarray, x: float) -> np.ndarray:
+    """Reference evaluation (p, p', p'') [N, 3] of splines at local time x; for the tests."""
+    out = np.zeros((len(coef), 3))
+    for i in range(len(coef)):
+        s = max(int(np.searchsorted(t[i], x, side="right")) - 1, 0)
+        s = min(s, coef.shape[1] - 1)
+        a, b, c, d = coef[i, s]
+        u = x - t[i, s]
+        out[i] = (a + b * u + c * u * u + d * u**3, b + 2 * c * u + 3 * d * u * u, 2 * c + 6 * d * u)
+    return out
