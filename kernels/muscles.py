@@ -16,7 +16,11 @@ position p (rad or m) and velocity v:
 
 The active muscle is chosen by the sign of the needed force; its target strain is the one
 that force needs; the other relaxes toward 0 and acts elastically:
-RealF = AM.StrainF(p) AM.Strain AM.VFC(v) + PM.RelaxF(p).
+RealF = AM.StrainF(p) AM.Strain AM.VFC(v) + PM.RelaxF(p) + AM.RelaxF(p).
+The last term is a refinement of DESIGN.md's formula: a muscle's parallel elastic element acts
+whether or not the muscle is active, and near a limit the active muscle can be the stretched
+one (a load pushing the joint past its limit, the muscle pulling back): without it a weak
+character's joints would have no limits there. Away from the limits it is zero.
 """
 
 import warp as wp
@@ -87,7 +91,9 @@ def relax(mu: Muscles, k: int, p: float, muscle: int):
 @wp.func
 def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel: float,
                 strain: wp.array3d(dtype=float), dt: float):
-    """The real force of DOF k for needed force ``need``; updates strain[i, k, :] in place."""
+    """The real force of DOF k for needed force ``need``; updates strain[i, k, :] in place.
+    The active muscle's target strain is what the needed force asks of it beyond the
+    elastic forces."""
     active = int(0)
     sign = float(1.0)
     peak = mu.peak_pos[v, k]
@@ -96,7 +102,7 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
         sign = -1.0
         peak = mu.peak_neg[v, k]
     passive = 1 - active
-    relax_force = relax(mu, k, p, passive)
+    relax_force = relax(mu, k, p, 0) + relax(mu, k, p, 1)
     cap = peak * force_length(mu, k, p) * force_velocity(mu, k, sign * vel)
     target = float(0.0)
     if cap > 0.0:

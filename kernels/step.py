@@ -20,7 +20,7 @@ from .integrate import integrate
 from .muscles import Muscles, muscle_pair
 from .splines import reinterp_acc, spline_eval
 
-RUNAWAY_SPEED = wp.constant(1.0e3)  # rad/s or m/s: a DOF faster than this has blown up
+RUNAWAY_SPEED = wp.constant(200.0)  # rad/s or m/s: no character moves a DOF this fast unless it blew up
 
 
 @wp.struct

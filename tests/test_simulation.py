@@ -57,7 +57,7 @@ def test_weak_arm_lags_and_sags_within_its_limits(arm, device):
     xs = np.abs(v) / t["vmax"][0]
     fv_max = np.where(xs < 1, np.maximum((1 - xs) / (1 + xs / 0.25), 1.5 - 0.5 * (1 - xs) / (1 + 7.56 * xs / 0.25)),
                       1.5)
-    relax_max = t["relax_stiffness"][0] * 1.01
+    relax_max = 2 * t["relax_stiffness"][0]  # both elastic elements, each at most its limit value
     assert np.all(np.abs(tau) <= 8 * fl * np.maximum(fv_max, 1.0) + relax_max + 1e-3)
     assert np.abs(tau).max() > 4.0  # it did pull
     # strain stays in [0, 1] and never changes faster than StrainSpd
