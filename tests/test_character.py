@@ -40,7 +40,7 @@ def test_humanoid_dofs_ranges_and_strength(humanoid):
                     "shoulder_flex", "shoulder_abd", "shoulder_rot", "elbow_flex", "elbow_pron"):
             assert f"{dof}_{side}" in ch.dof_names
     knee = ch.dof_index("knee_flex_l")
-    np.testing.assert_allclose(ch.dof_range[knee], np.radians([0, 150]))
+    np.testing.assert_allclose(ch.dof_range[knee], np.radians([-5, 150]))  # with 5 deg hyperextension
     assert (ch.strength_pos[0, knee], ch.strength_neg[0, knee]) == (140, 260)  # flexors, extensors
     assert np.all(ch.strength_pos[0, 6:] > 0) and np.all(ch.strength_neg[0, 6:] > 0)
     assert np.all(ch.strength_pos[0, :6] == 0)  # the root is unactuated

@@ -18,7 +18,8 @@ limit where RelaxF starts), ``relax_scale`` (rad: e-folding of its exponential r
 Defaults: vmax 12 rad/s (maximal joint angular velocities of 10-20 rad/s in adults); rise
 25/s and fall 12.5/s (activation in about 40 ms, relaxation in about 80 ms); force-length
 peaking mid-range and halving at the ends of the range, never below 0.4 (torque-angle data
-of Anderson et al. 2007); passive torque 5 % of peak (at least 5 N m, tissue) at the limit, rising e-fold per 0.06 rad.
+of Anderson et al. 2007); passive torque from 0.1 rad inside the limit, 5 % of peak (at least 5 N m, tissue) at the
+limit, rising e-fold per 0.05 rad.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import tomllib
 
 import numpy as np
 
-DEFAULTS = dict(vmax=12.0, rise=25.0, fall=12.5, floor=0.4, relax_margin=0.15, relax_scale=0.06)
+DEFAULTS = dict(vmax=12.0, rise=25.0, fall=12.5, floor=0.4, relax_margin=0.1, relax_scale=0.05)
 KEYS = {"vmax", "rise", "fall", "optimum", "width", "floor", "relax_stiffness", "relax_margin", "relax_scale"}
 PASSIVE_FLOOR = 5.0  # N m at the limit: tissue, there even when the muscles are weak or absent
 UNLIMITED_RANGE = np.pi  # rad: the range assumed for the curves of a DOF without limits

@@ -35,7 +35,7 @@
           <geom name="upper_arm_l" type="capsule" fromto="0 0 -0.03 0 0 -0.253156" size="0.045"/>
           <body name="forearm_l" pos="0 0 -0.283156">
             <inertial pos="0 0 -0.123631" mass="1.134" diaginertia="0.0063109 0.00581788 0.00121295"/>
-            <joint name="elbow_flex_l" axis="0 -1 0" range="0 150"/>
+            <joint name="elbow_flex_l" axis="0 -1 0" range="-5 150"/>
             <joint name="elbow_pron_l" axis="0 0 -1" range="-80 80"/>
             <geom name="forearm_l" type="capsule" fromto="0 0 -0.02 0 0 -0.25029" size="0.038"/>
             <body name="hand_l" pos="0 0 -0.27029">
@@ -52,7 +52,7 @@
           <geom name="upper_arm_r" type="capsule" fromto="0 0 -0.03 0 0 -0.253156" size="0.045"/>
           <body name="forearm_r" pos="0 0 -0.283156">
             <inertial pos="0 0 -0.123631" mass="1.134" diaginertia="0.0063109 0.00581788 0.00121295"/>
-            <joint name="elbow_flex_r" axis="0 -1 0" range="0 150"/>
+            <joint name="elbow_flex_r" axis="0 -1 0" range="-5 150"/>
             <joint name="elbow_pron_r" axis="0 0 1" range="-80 80"/>
             <geom name="forearm_r" type="capsule" fromto="0 0 -0.02 0 0 -0.25029" size="0.038"/>
             <body name="hand_r" pos="0 0 -0.27029">
@@ -70,7 +70,7 @@
         <geom name="thigh_l" type="capsule" fromto="0 0 -0.06 0 0 -0.384383" size="0.07"/>
         <body name="shin_l" pos="0 0 -0.424383">
           <inertial pos="0 0 -0.191729" mass="3.031" diaginertia="0.0363405 0.0349071 0.00600129"/>
-          <joint name="knee_flex_l" axis="0 1 0" range="0 150"/>
+          <joint name="knee_flex_l" axis="0 1 0" range="-5 150"/>
           <joint name="knee_rot_l" axis="0 0 -1" range="-25 25"/>
           <geom name="shin_l" type="capsule" fromto="0 0 -0.04 0 0 -0.376244" size="0.05"/>
           <body name="foot_l" pos="0 0 -0.436244">
@@ -90,7 +90,7 @@
         <geom name="thigh_r" type="capsule" fromto="0 0 -0.06 0 0 -0.384383" size="0.07"/>
         <body name="shin_r" pos="0 0 -0.424383">
           <inertial pos="0 0 -0.191729" mass="3.031" diaginertia="0.0363405 0.0349071 0.00600129"/>
-          <joint name="knee_flex_r" axis="0 1 0" range="0 150"/>
+          <joint name="knee_flex_r" axis="0 1 0" range="-5 150"/>
           <joint name="knee_rot_r" axis="0 0 1" range="-25 25"/>
           <geom name="shin_r" type="capsule" fromto="0 0 -0.04 0 0 -0.376244" size="0.05"/>
           <body name="foot_r" pos="0 0 -0.436244">

@@ -1,6 +1,6 @@
 """Generate ``humanoid.xml``, warpanim's built-in adult humanoid, from published tables.
 
-Run ``python -m warpanim.characters.make_humanoid`` to rewrite the MJCF next to this file;
+Run ``python warpanim/characters/make_humanoid.py`` to rewrite the MJCF next to this file;
 a test checks that the shipped file is exactly what this script writes.
 
 Sources
@@ -72,10 +72,10 @@ NECK = [("flex", "0 1 0", (-60, 50), 40, 50), ("bend", "1 0 0", (-40, 40), 40, 4
         ("rot", "0 0 1", (-70, 70), 25, 25)]
 SHOULDER = [("flex", "0 -1 0", (-50, 170), 80, 100), ("abd", "1 0 0", (-30, 170), 80, 100),
             ("rot", "0 0 -1", (-90, 70), 60, 45)]
-ELBOW = [("flex", "0 -1 0", (0, 150), 75, 60), ("pron", "0 0 -1", (-80, 80), 10, 10)]
+ELBOW = [("flex", "0 -1 0", (-5, 150), 75, 60), ("pron", "0 0 -1", (-80, 80), 10, 10)]
 HIP = [("flex", "0 -1 0", (-30, 120), 180, 260), ("abd", "1 0 0", (-30, 45), 150, 170),
        ("rot", "0 0 -1", (-45, 45), 80, 80)]
-KNEE = [("flex", "0 1 0", (0, 150), 140, 260), ("rot", "0 0 -1", (-25, 25), 30, 30)]
+KNEE = [("flex", "0 1 0", (-5, 150), 140, 260), ("rot", "0 0 -1", (-25, 25), 30, 30)]
 ANKLE = [("flex", "0 -1 0", (-50, 25), 50, 200), ("inv", "-1 0 0", (-20, 30), 40, 30)]
 
 ARMATURE, DAMPING = 0.01, 0.5  # kg m^2 and N m s / rad, every hinge
