@@ -301,3 +301,34 @@ def test_simulation_errors(humanoid, arm, device):
         wa.Simulation(humanoid, 1, device=device).set_keys("root_x", [0.1], np.zeros((1, 1)))
     with pytest.raises(ValueError, match="contact friction"):
         wa.Simulation(arm, 1, device=device, contact=wa.ContactParams(friction=-1))
+
+
+def test_humanoid_muscle_table_is_applied(humanoid):
+    t = muscle_table(humanoid)
+    assert t["vmax"][humanoid.dof_index("knee_flex_l")] == 14.0
+    assert t["vmax"][humanoid.dof_index("spine_rot")] == 6.0
+    assert t["vmax"][humanoid.dof_index("knee_rot_l")] == 12.0  # the default section
+    np.testing.assert_array_equal(t["peak_neg"], humanoid.strength_neg)
+
+
+@pytest.mark.parametrize("text, match", [
+    ('[default]\nvmx = 3.0\n', r"arm.muscles.toml: \[default\] unknown key 'vmx'; did you mean 'vmax'\?"),
+    ('[dof."elbow*"]\nvmax = 3.0\n', r'\[dof."elbow\*"\] matches no DOF'),
+    ('[default]\nrise = "fast"\n', "rise must be a number"),
+    ('[default]\nvmax = -1.0\n', "vmax must be > 0"),
+    ('[muscles]\n', r"unknown table \[muscles\]"),
+    ('[default\n', "arm.muscles.toml"),
+])
+def test_muscle_table_errors(tmp_path, text, match):
+    (tmp_path / "arm.xml").write_text(ARM)
+    (tmp_path / "arm.muscles.toml").write_text(text)
+    from warpanim.muscles import MuscleTableError
+    with pytest.raises(MuscleTableError, match=match):
+        muscle_table(wa.load_character(tmp_path / "arm.xml"))
+
+
+def test_muscle_table_overrides(tmp_path):
+    (tmp_path / "arm.xml").write_text(ARM)
+    (tmp_path / "arm.muscles.toml").write_text('[dof."shoulder"]\nvmax = 3.0\noptimum = 0.5\nrelax_stiffness = 7\n')
+    t = muscle_table(wa.load_character(tmp_path / "arm.xml"))
+    assert (t["vmax"][0], t["optimum"][0], t["relax_stiffness"][0]) == (3.0, 0.5, 7.0)
