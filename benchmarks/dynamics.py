@@ -168,7 +168,7 @@ def bench_mujoco_warp(ch, q, qd, qdd, tau, dev):
     mjm.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT | mujoco.mjtDisableBit.mjDSBL_CONTACT)
     with wp.ScopedDevice(dev):
         m = mjw.put_model(mjm)
-        d = mjw.make_data(mjm, nworld=n)
+        d = mjw.make_data(mjm, nworld=n, nconmax=1, njmax=1)  # contacts and constraints are off
         for name, a in (("qpos", q), ("qvel", qd), ("qacc", qdd), ("qfrc_applied", tau)):
             getattr(d, name).assign(a.astype(np.float32))
         res = {}

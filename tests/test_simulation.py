@@ -332,3 +332,12 @@ def test_muscle_table_overrides(tmp_path):
     (tmp_path / "arm.muscles.toml").write_text('[dof."shoulder"]\nvmax = 3.0\noptimum = 0.5\nrelax_stiffness = 7\n')
     t = muscle_table(wa.load_character(tmp_path / "arm.xml"))
     assert (t["vmax"][0], t["optimum"][0], t["relax_stiffness"][0]) == (3.0, 0.5, 7.0)
+
+
+def test_scaled_variants_stand_on_the_ground(humanoid, device):
+    ch = humanoid.with_variants(body_scale=[0.85, 1.15])
+    sim = wa.Simulation(ch, 2, dt=1e-3, device=device)
+    np.testing.assert_allclose(sim.q[:, 2], humanoid.rest_pose()[0, 2] * np.array([0.85, 1.15]), rtol=1e-6)
+    sim.step(1000)
+    assert np.all(sim.status == 0)
+    np.testing.assert_allclose(sim.q[:, 2], humanoid.rest_pose()[0, 2] * np.array([0.85, 1.15]), atol=5e-3)

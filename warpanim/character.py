@@ -262,6 +262,17 @@ class Character:
         """Whether the first tree has a floating base (a free joint)."""
         return bool(len(self.jnt_type) and self.jnt_type[0] == FREE)
 
+    def rest_pose(self) -> np.ndarray:
+        """q [V, nq] of the MJCF's reference pose for each variant: qpos0, with each free root
+        at its (scaled) body position and orientation."""
+        q = np.tile(self.mj_model.qpos0, (self.num_variants, 1))
+        for j, t in enumerate(self.jnt_type):
+            if t == FREE:
+                a, b = self.jnt_qposadr[j], self.mj_model.jnt_bodyid[j]
+                q[:, a:a + 3] = self.body_pos[:, b]
+                q[:, a + 3:a + 7] = self.body_quat[b]
+        return q
+
     def dof_index(self, dof: str | int) -> int:
         """Index of a velocity DOF given by name or index; a clear error otherwise."""
         if isinstance(dof, (int, np.integer)):

@@ -58,7 +58,8 @@ class ContactParams:
 
 
 class Simulation:
-    """N instances of one character on one device (see module docstring).
+    """N instances of one character on one device (see module docstring); instance i starts in
+    the rest pose of variant i % V, at rest.
 
     preview: the re-interpolation horizon H (s). fps: output frames per second (None: none).
     max_keys: the most keys a DOF's ideal trajectory holds at once.
@@ -99,8 +100,7 @@ class Simulation:
         st.push_force, st.push_start, st.push_end = z(n, wp.vec3), z(n), z(n)
         self._st = st
         self._frame_buf = z((1, 1, 1))
-        q0 = np.tile(ch.mj_model.qpos0, (n, 1))
-        self.set_state(q0, np.zeros((n, nv)))
+        self.set_state(ch.rest_pose()[np.arange(n) % ch.num_variants], np.zeros((n, nv)))
 
     def _contact(self, p: ContactParams) -> Contact:
         p.validate()
