@@ -117,7 +117,7 @@ def main(argv=None):
     cmd = "python benchmarks/step.py " + " ".join(argv if argv is not None else sys.argv[1:])
     text = (f"\n## step, {datetime.date.today()}, {name}\n\n`{cmd.strip()}`; warp {wp.config.version}, mujoco "
             f"{mujoco.__version__}. warpanim at dt = 1 ms, MuJoCo Warp and MuJoCo at each model's timestep; "
-            f"chunks of {args.steps} steps captured as CUDA graphs. char-s / s: simulated character-seconds "
+            f"chunks of {args.steps} steps" + (", each one captured CUDA graph" if cuda else "") + ". char-s / s: simulated character-seconds "
             "per wall-clock second.\n\n" + "\n".join(lines) + "\n")
     print(text)
     if not args.no_results:
