@@ -1,9 +1,8 @@
 """The interim demo: a batch of passive humanoids tumbling in free fall, checked against physics.
 
-Until ground contact, muscles and scenes land (the simulation-step and scene issues), the
-demo runs the part of the engine that exists: batched forward dynamics and semi-implicit
-integration of the built-in humanoid on the device, then checks the result against what
-physics requires of free fall, with MuJoCo as the judge: the centre of mass follows the
+Until scenes land (the scene issue), the demo runs and checks the engine's core: batched
+forward dynamics and semi-implicit integration of the built-in humanoid on the device,
+judged against what physics requires of free fall, with MuJoCo as the judge: the centre of mass follows the
 ballistic path, and the angular momentum about it is conserved (gravity exerts no torque
 about the CoM; joint damping is internal).
 """
@@ -95,5 +94,6 @@ def run_demo(instances: int = 1024, duration: float = 0.5, dt: float = 1e-3, dev
     print(f"  angular momentum  about the CoM, relative drift: median {drift_median * 100:.3f} %, largest "
           f"{drift * 100:.3f} % (MuJoCo's mj_subtreeVel on warpanim's states; first-order in dt)", file=out)
     print(f"  failed instances  {summary['non_finite']} (non-finite state)", file=out)
-    print("  (ground contact, muscles and keyframed movements arrive with the simulation-step issue)", file=out)
+    print("  (keyframed, muscle-driven characters on the ground: wa.Simulation; scenes replace this demo)",
+          file=out)
     return summary
