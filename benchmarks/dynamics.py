@@ -13,11 +13,9 @@ constraints off). Prints a table and appends it to benchmarks/RESULTS.md.
 from __future__ import annotations
 
 import argparse
-import datetime
 import pathlib
 import platform
 import sys
-import time
 
 import mujoco
 import numpy as np
@@ -27,9 +25,9 @@ import warpanim as wa
 from warpanim._warp import resolve_device
 from warpanim.kernels import dynamics as K
 
-RESULTS = pathlib.Path(__file__).with_name("RESULTS.md")
-sys.path.insert(0, str(pathlib.Path(__file__).parents[1] / "tests"))
+sys.path[:0] = [str(pathlib.Path(__file__).parent), str(pathlib.Path(__file__).parents[1] / "tests")]
 from mjref import random_states  # noqa: E402  (the tests' states: the same generator)
+from report import report, timeit  # noqa: E402
 
 
 # The factorisation choice, measured: kinematics + CRBA, then M x = 1 solved either with
@@ -81,29 +79,6 @@ def dense_solve_kernel(m: K.Model, d: K.Data, q: wp.array2d(dtype=float), A: wp.
             t -= A[k, r, i] * d.vec[k, i]
         d.vec[r, i] = t / A[r, r, i]
     out[i] = d.vec[0, i]
-
-
-def timeit(fn, sync, min_time=0.3):
-    """Seconds per call of fn: one warm-up call, then enough calls to fill min_time; best of 3."""
-    fn()
-    sync()
-    reps, best = 1, float("inf")
-    while True:
-        t0 = time.perf_counter()
-        for _ in range(reps):
-            fn()
-        sync()
-        dt = time.perf_counter() - t0
-        if dt >= min_time / 3:
-            break
-        reps *= 2
-    for _ in range(2):
-        t0 = time.perf_counter()
-        for _ in range(reps):
-            fn()
-        sync()
-        best = min(best, time.perf_counter() - t0)
-    return min(best, dt) / reps
 
 
 def bench_warpanim(ch, q, qd, qdd, tau, dev):
@@ -210,16 +185,10 @@ def main(argv=None):
         lines.append(f"| {n} | {ns(w['inverse'])} | {ns(w['mass'])} | {ns(w['forward'])} | {ns(mj['inverse'])} "
                      f"| {ns(mj['forward'])} | {peer(mw, 'inverse')} | {peer(mw, 'forward')} "
                      f"| {ns(w['sparse_solve'])} | {ns(w['dense_solve'])} |")
-    cmd = "python benchmarks/dynamics.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = (f"\n## dynamics, {datetime.date.today()}, {dev_name}\n\n"
-            f"`{cmd.strip()}`; model {ch.name} (nq {ch.nq}, nv {ch.nv}, {ch.nbody} bodies); warp "
-            f"{wp.config.version}, mujoco {mujoco.__version__}. Nanoseconds per instance (lower is better); "
-            "MuJoCo CPU is one thread, per state; "
-            "each forward (warpanim's and the peers') includes the mass matrix and its factorisation.\n\n" + "\n".join(lines) + "\n")
-    print(text)
-    if not args.no_results:
-        with RESULTS.open("a") as f:
-            f.write(text)
+    report("dynamics", dev_name, "dynamics.py", argv,
+           f"Model {ch.name} (nq {ch.nq}, nv {ch.nv}, {ch.nbody} bodies). Nanoseconds per instance (lower is "
+           "better); MuJoCo CPU is one thread, per state; each forward (warpanim's and the peers') includes the "
+           "mass matrix and its factorisation.", lines, not args.no_results)
 
 
 if __name__ == "__main__":

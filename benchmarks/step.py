@@ -13,36 +13,23 @@ second (N dt / time per step). Prints a table and appends it to benchmarks/RESUL
 from __future__ import annotations
 
 import argparse
-import datetime
 import pathlib
 import sys
-import time
 
 import mujoco
-import numpy as np
 import warp as wp
 
 import warpanim as wa
 from warpanim._warp import resolve_device
 
-RESULTS = pathlib.Path(__file__).with_name("RESULTS.md")
-
-
-def _time(fn, sync, reps):
-    fn()
-    sync()
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        fn()
-    sync()
-    return (time.perf_counter() - t0) / reps
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from report import report, timeit  # noqa: E402
 
 
 def bench_warpanim(ch, n, dev, steps, dt=1e-3):
     sim = wa.Simulation(ch, n, dt=dt, device=dev)
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
-    reps = max(1, int(2000 // steps)) if wp.get_device(dev).is_cuda else 1
-    t = _time(lambda: sim.step(steps), sync, reps) / steps
+    t = timeit(lambda: sim.step(steps), sync) / steps
     failed = int((sim.status != 0).sum())
     return t, dt, failed
 
@@ -62,16 +49,13 @@ def bench_mujoco_warp(mjm, n, dev, steps):
         chunk()
         with wp.ScopedCapture() as cap:
             chunk()
-        t = _time(lambda: wp.capture_launch(cap.graph), wp.synchronize, max(1, int(2000 // steps))) / steps
+        t = timeit(lambda: wp.capture_launch(cap.graph), wp.synchronize) / steps
     return t, mjm.opt.timestep
 
 
-def bench_mujoco_cpu(mjm, steps=2000):
+def bench_mujoco_cpu(mjm):
     d = mujoco.MjData(mjm)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(mjm, d)
-    return (time.perf_counter() - t0) / steps, mjm.opt.timestep
+    return timeit(lambda: mujoco.mj_step(mjm, d), lambda: None), mjm.opt.timestep
 
 
 def mjwarp_humanoid() -> pathlib.Path | None:
@@ -114,15 +98,10 @@ def main(argv=None):
             lines.append(row)
             print(row, flush=True)
     name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
-    cmd = "python benchmarks/step.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = (f"\n## step, {datetime.date.today()}, {name}\n\n`{cmd.strip()}`; warp {wp.config.version}, mujoco "
-            f"{mujoco.__version__}. warpanim at dt = 1 ms, MuJoCo Warp and MuJoCo at each model's timestep; "
-            f"chunks of {args.steps} steps" + (", each one captured CUDA graph" if cuda else "") + ". char-s / s: simulated character-seconds "
-            "per wall-clock second.\n\n" + "\n".join(lines) + "\n")
-    print(text)
-    if not args.no_results:
-        with RESULTS.open("a") as f:
-            f.write(text)
+    report("step", name, "step.py", argv,
+           "warpanim at dt = 1 ms, MuJoCo Warp and MuJoCo at each model's timestep; chunks of "
+           f"{args.steps} steps" + (", each one captured CUDA graph" if cuda else "") + ". char-s / s: simulated "
+           "character-seconds per wall-clock second.", lines, not args.no_results)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import warpanim as wa
-from mjref import mj_eval, random_states, reference_model, rel_err
+from mjref import mj_eval, random_states, rel_err
 from warpanim.characters import make_humanoid
 
 

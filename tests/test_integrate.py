@@ -3,7 +3,6 @@
 import numpy as np
 import warp as wp
 
-import warpanim as wa
 from warpanim.demo import _com_and_angmom, initial_states, run_demo
 from warpanim.kernels.dynamics import make_data
 from warpanim.kernels.integrate import passive_step_kernel
