@@ -36,6 +36,7 @@ from report import report, timeit  # noqa: E402
 def sparse_solve_kernel(m: K.Model, d: K.Data, q: wp.array2d(dtype=float), out: wp.array(dtype=float)):
     i = wp.tid()
     K.kinematics(m, d, i, q)
+    K.composite_inertia(m, d, i)
     K.mass_matrix(m, d, i)
     for k in range(m.nv):
         d.vec[k, i] = 1.0
@@ -49,6 +50,7 @@ def dense_solve_kernel(m: K.Model, d: K.Data, q: wp.array2d(dtype=float), A: wp.
                        out: wp.array(dtype=float)):
     i = wp.tid()
     K.kinematics(m, d, i, q)
+    K.composite_inertia(m, d, i)
     K.mass_matrix(m, d, i)
     n = m.nv
     for k in range(n):  # expand the sparse rows into the dense lower triangle

@@ -254,8 +254,8 @@ def composite_inertia(m: Model, d: Data, i: int):
 
 @wp.func
 def mass_matrix(m: Model, d: Data, i: int):
-    """Sparse M (armature included) into d.M from composite inertias (CRBA)."""
-    composite_inertia(m, d, i)
+    """Sparse M (armature included) into d.M from the composite inertias (CRBA); needs
+    composite_inertia of this q."""
     for k in range(m.nv):
         b = m.dof_body[k]
         F = inertia_mul(d.crb_I[b, i], d.crb_h[b, i], d.crb_m[b, i], d.cdof[k, i])
@@ -308,6 +308,7 @@ def forward(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2
     """qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc), tau taken as 0 unless with_tau."""
     kinematics(m, d, i, q)
     com_velocity(m, d, i, qd)
+    composite_inertia(m, d, i)
     accelerations(m, d, i, q, qd, tau, with_tau, xfrc, with_xfrc, qdd)
 
 
@@ -315,7 +316,7 @@ def forward(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2
 def accelerations(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
                   tau: wp.array2d(dtype=float), with_tau: int, xfrc: wp.array3d(dtype=float), with_xfrc: int,
                   qdd: wp.array2d(dtype=float)):
-    """``forward`` after kinematics and com_velocity of this q, qd."""
+    """``forward`` after kinematics, com_velocity and composite_inertia of this q, qd."""
     rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
     for k in range(m.nv):
         t = -d.vec[k, i]
@@ -423,6 +424,7 @@ def mass_matrix_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.ar
     """out [N, nv, nv]: the dense, symmetric mass matrix (out must be zeroed)."""
     i = wp.tid()
     kinematics(m, d, i, q)
+    composite_inertia(m, d, i)
     mass_matrix(m, d, i)
     for k in range(m.nv):
         adr = m.dof_madr[k]

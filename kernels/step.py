@@ -51,18 +51,19 @@ class State:
 
 
 @wp.func
-def record(m: Model, st: State, i: int, frames: wp.array3d(dtype=float), slot: int, nq: int):
+def record(st: State, i: int, frames: wp.array3d(dtype=float), slot: int):
+    """q of instance i into output frame ``slot`` of frames [F, N, nq] (-1: not a frame step)."""
     if slot >= 0:
-        for k in range(nq):
+        for k in range(st.q.shape[1]):
             frames[slot, i, k] = st.q[i, k]
 
 
 @wp.kernel
 def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float, preview: float,
-                frames: wp.array3d(dtype=float), slot: int, nq: int):
+                frames: wp.array3d(dtype=float), slot: int):
     i = wp.tid()
     if st.status[i] != 0:
-        record(m, st, i, frames, slot, nq)
+        record(st, i, frames, slot)
         return
     t = st.t[i]
     # 2. kinematics, contact and push
@@ -77,7 +78,8 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float
         f = st.push_force[i]
         for k in range(3):
             st.xfrc[i, pb, k] = st.xfrc[i, pb, k] + f[k]
-    # 3. hybrid inverse dynamics with the commanded accelerations
+    # 3. hybrid inverse dynamics with the commanded accelerations (also the composite inertias,
+    # which step 5 reuses: the configuration does not change in between)
     hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc, 1, st.need)
     # 4. muscles
     v = i % m.nvariant
@@ -97,7 +99,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float
             ok = 0
     if ok == 0:
         st.status[i] = 1
-        record(m, st, i, frames, slot, nq)
+        record(st, i, frames, slot)
         return
     integrate(m, i, st.q, st.qd, st.qdd, dt)
     t = t + dt
@@ -110,7 +112,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float
             st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], st.qdd[i, k], ideal,
                                             preview, dt)
     # 8. record
-    record(m, st, i, frames, slot, nq)
+    record(st, i, frames, slot)
 
 
 @wp.kernel

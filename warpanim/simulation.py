@@ -20,6 +20,7 @@ import warp as wp
 
 from ._warp import resolve_device
 from .character import Character
+from .dynamics import _batch
 from .kernels.contact import Contact
 from .kernels.dynamics import make_data
 from .kernels.step import State, set_dof_keys_kernel, step_kernel
@@ -121,7 +122,6 @@ class Simulation:
     def set_state(self, q, qd):
         """Set q [N, nq] and qd [N, nv]; every DOF's ideal becomes "hold this pose"; strains,
         contacts and failure flags are cleared, time is kept."""
-        from .dynamics import _batch
         q = _batch("q", q, self.ch.nq, self.n)
         qd = _batch("qd", qd, self.ch.nv, self.n)
         st = self._st
@@ -211,19 +211,21 @@ class Simulation:
             self._frame_buf = wp.zeros((nframes, self.n, self.ch.nq), dtype=float, device=self.device)
             self._graphs.clear()
         slot_of = {local: f for f, (_, local) in enumerate(slots)}
-        launches = [(step_kernel, [self._m, self._mu, self._c, self._st, self._d, self.dt, self.preview,
-                                   self._frame_buf, slot_of.get(k, -1), self.ch.nq]) for k in range(n)]
+
+        def launch_all():
+            for k in range(n):
+                wp.launch(step_kernel, dim=self.n, device=self.device, inputs=[
+                    self._m, self._mu, self._c, self._st, self._d, self.dt, self.preview, self._frame_buf,
+                    slot_of.get(k, -1)])
+
         if wp.get_device(self.device).is_cuda:
-            graph = self._graphs.get(key)
-            if graph is None:
+            if key not in self._graphs:
                 with wp.ScopedCapture(device=self.device) as cap:
-                    for kernel, args in launches:
-                        wp.launch(kernel, dim=self.n, inputs=args, device=self.device)
-                graph = self._graphs[key] = cap.graph
-            wp.capture_launch(graph)
+                    launch_all()
+                self._graphs[key] = cap.graph
+            wp.capture_launch(self._graphs[key])
         else:
-            for kernel, args in launches:
-                wp.launch(kernel, dim=self.n, inputs=args, device=self.device)
+            launch_all()
         if nframes:
             self._frames.append(wp.clone(self._frame_buf[:nframes]))
             self._frame_steps += [s for s, _ in slots]
