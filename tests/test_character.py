@@ -21,7 +21,9 @@ def test_humanoid_anthropometry(humanoid):
     assert abs(ch.body_mass[0].sum() - 70.0) < 1e-6
     top = max(d.geom_xpos[g, 2] + m.geom_size[g, 0] for g in range(m.ngeom) if m.geom_type[g] == 2)
     assert 1.70 < top < 1.80  # stature, head sphere
-    soles = [d.geom_xpos[g, 2] - m.geom_size[g, 2] for g in range(m.ngeom) if m.geom_type[g] == 6]
+    feet = [g for g in range(m.ngeom) if m.geom(g).name.startswith(("heel_", "toe_"))]
+    assert len(feet) == 4
+    soles = [d.geom_xpos[g, 2] - m.geom_size[g, 2] for g in feet]
     np.testing.assert_allclose(soles, 0, atol=1e-5)
     assert 0.95 < d.subtree_com[1, 2] < 1.02  # CoM near 56-58 % of stature
     # de Leva (1996) segment mass fractions, e.g. thigh 14.16 %, shank 4.33 %, foot 1.37 %
@@ -63,7 +65,7 @@ def test_support_points_of_feet(humanoid):
     for side in "lr":
         for part in ("heel", "toe"):
             assert all(f"foot_{side}/{part}_{side}/{k}" in names for k in range(8))
-    assert "head/head/0" in names and "torso/belly/1" in names
+    assert "head/head/0" in names and "torso/trunk/7" in names
     # bottom corners (k < 4) of the foot boxes lie on the sole plane in the standing pose
     x = wa.dynamics.forward_kinematics(humanoid, humanoid.mj_model.qpos0[None], device="cpu")[0]
     for k, name in enumerate(names):

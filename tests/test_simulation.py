@@ -236,6 +236,28 @@ def test_landing_from_a_drop_stays_stable(humanoid, device):
     assert lowest > -0.02
 
 
+def test_humanoid_dropped_comes_to_rest(humanoid, device, rng):
+    """Dropped upright, on its back, on its front and in random orientations, holding its
+    standing pose: it lands, falls over where it must and lies still, with no drift or jitter."""
+    def quat(axis, angle):
+        return np.r_[np.cos(angle / 2), np.sin(angle / 2) * np.asarray(axis) / np.linalg.norm(axis)]
+    orients = [quat([0, 0, 1], 0), quat([0, 1, 0], -np.pi / 2), quat([0, 1, 0], np.pi / 2), quat([1, 0, 0], np.pi / 2)]
+    orients += [quat(rng.normal(size=3), rng.uniform(0, np.pi)) for _ in range(4)]
+    sim = wa.Simulation(humanoid, len(orients), dt=1e-3, device=device)
+    q = sim.q.copy()
+    q[:, 3:7] = orients
+    q[1:, 2] = 1.0
+    q[0, 2] += 0.3
+    sim.set_state(q, np.zeros((len(orients), humanoid.nv)))
+    sim.step(6000)
+    before = sim.q.copy()
+    sim.step(2000)
+    assert np.all(sim.status == 0)
+    assert np.abs(sim.qd).max() < 0.01  # at rest: m/s, rad/s
+    assert np.abs(sim.q - before).max() < 1e-3  # no drift over the last 2 s: m, rad
+    assert np.all(sim.support.sum(1) >= 3)
+
+
 def test_push_moves_the_pushed_instance_only(humanoid, device):
     sim = wa.Simulation(humanoid, 2, dt=1e-3, device=device)
     sim.push("torso", np.array([[0, 0, 0], [150.0, 0, 0]]), start=0.1, duration=0.2)

@@ -18,7 +18,7 @@
         <joint name="spine_flex" axis="0 1 0" range="-30 70"/>
         <joint name="spine_bend" axis="1 0 0" range="-35 35"/>
         <joint name="spine_rot" axis="0 0 1" range="-40 40"/>
-        <geom name="belly" type="capsule" fromto="0 0 0.04 0 0 0.268196" size="0.12"/>
+        <geom name="trunk" type="box" pos="0 0 0.154098" size="0.100517 0.140724 0.134098"/>
         <geom name="chest" type="capsule" fromto="0 -0.12 0.308196 0 0.12 0.308196" size="0.08"/>
         <body name="head" pos="0 0 0.388196">
           <inertial pos="0 0 0.164253" mass="4.858" diaginertia="0.0265845 0.0286805 0.0197479"/>

@@ -188,7 +188,10 @@ def build() -> str:
     w.add(3, f'<body name="torso" pos="{f(0, 0, LPT)}">')
     w.inertial(4, (0, 0, z_t), m_t, i_t)
     w.joints(4, "spine", SPINE)
-    w.add(4, f'<geom name="belly" type="capsule" fromto="{f(0, 0, 0.04, 0, 0, MPT + UPT - 0.12)}" size="0.12"/>')
+    # the trunk is flat at the back and front (a box, not a round capsule): lying, it rests on
+    # its corners instead of rolling about its long axis like a log
+    z0, z1 = 0.02, MPT + UPT - 0.10
+    w.add(4, f'<geom name="trunk" type="box" pos="{f(0, 0, (z0 + z1) / 2)}" size="{f(0.10 * K, 0.14 * K, (z1 - z0) / 2)}"/>')
     w.add(4, f'<geom name="chest" type="capsule" fromto="{f(0, -0.12, MPT + UPT - 0.08, 0, 0.12, MPT + UPT - 0.08)}" size="0.08"/>')
     w.add(4, f'<body name="head" pos="{f(0, 0, MPT + UPT)}">')
     w.inertial(5, (0, 0, head_com), m_h, i_h)
