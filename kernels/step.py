@@ -1,19 +1,25 @@
 """The simulation step (DESIGN.md, "One simulation step"), fused into one kernel, one thread per instance.
 
+Per step, for the state at time t (whose kinematics, contact forces and support points the
+previous step, or ``sense_kernel`` after a state change, left in Data and State):
+7a. the initial conditions of the movements that start now;
 1. ideal: the acceleration commanded by the last re-interpolation (``qdd_cmd``);
-2. kinematics, support points, contact forces (+ an external push) as per-body forces;
+2. the external push of this time, added to the contact forces;
 3. hybrid inverse dynamics: joint accelerations qdd_cmd, free root unactuated -> needed forces;
 4. muscle pairs: real forces from the needed ones, strains updated;
 5. forward dynamics with the real forces and the external forces; semi-implicit Euler;
+2'. kinematics, support points and contact forces of the new state (for conditions and the next step);
 6. re-interpolation: the next step's qdd_cmd from the actual p, p', p'' and the ideal at t + H;
+7. intermediate and final conditions of the running movements, on the new state, latched;
 8. recording of q into the output frame, where this step ends on one.
-(Step 7, conditions, comes with the movements issue.) Instances are independent: a failed
-one (non-finite or runaway state) is frozen at its last finite state and flagged, and no other
-instance reads anything of it.
+Instances are independent: a failed one (non-finite or runaway state: status 1; a failed
+condition: status 2) is frozen at its last state and flagged, and no other instance reads
+anything of it.
 """
 
 import warp as wp
 
+from .conditions import Programs, Slots, check_conditions
 from .contact import Contact, contact_forces
 from .dynamics import FREE, Data, Model, accelerations, com_velocity, hybrid, kinematics
 from .integrate import integrate
@@ -34,8 +40,9 @@ class State:
     need: wp.array2d(dtype=float)  # [N, nv] forces inverse dynamics asked of the muscles
     tau: wp.array2d(dtype=float)  # [N, nv] forces the muscles applied
     strain: wp.array3d(dtype=float)  # [N, nv, 2] positive / negative muscle, in [0, 1]
-    t: wp.array(dtype=float)  # [N] simulated time, s
-    status: wp.array(dtype=int)  # [N] 0 running, 1 failed (non-finite or runaway state)
+    nstep: wp.array(dtype=int)  # [N] steps taken
+    t: wp.array(dtype=float)  # [N] simulated time, s: nstep dt
+    status: wp.array(dtype=int)  # [N] 0 running, 1 failed (non-finite or runaway state), 2 stopped by a condition
     support: wp.array2d(dtype=int)  # [N, nsp] 1 where a support point touches
     anchor: wp.array2d(dtype=wp.vec3)  # [N, nsp] stiction anchors, world, m
     xfrc: wp.array3d(dtype=float)  # [N, nbody, 6] external forces of the step (contact + push)
@@ -58,21 +65,43 @@ def record(st: State, i: int, frames: wp.array3d(dtype=float), slot: int):
             frames[slot, i, k] = st.q[i, k]
 
 
-@wp.kernel
-def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float, preview: float,
-                frames: wp.array3d(dtype=float), slot: int):
-    i = wp.tid()
-    if st.status[i] != 0:
-        record(st, i, frames, slot)
-        return
-    t = st.t[i]
-    # 2. kinematics, contact and push
+@wp.func
+def sense(m: Model, c: Contact, st: State, d: Data, i: int):
+    """Kinematics, body velocities, support points and contact forces of the current state."""
     kinematics(m, d, i, st.q)
     com_velocity(m, d, i, st.qd)
     for b in range(m.nbody - 1):
         for k in range(6):
             st.xfrc[i, b, k] = 0.0
     contact_forces(m, c, d, i, st.support, st.anchor, st.xfrc)
+
+
+@wp.kernel
+def sense_kernel(m: Model, c: Contact, st: State, d: Data):
+    """What a step expects to find for the current state; after set_state."""
+    sense(m, c, st, d, wp.tid())
+
+
+@wp.func
+def conditions(pr: Programs, sl: Slots, m: Model, st: State, i: int, which: int):
+    return check_conditions(pr, sl, m, i, which, st.nstep[i], st.t[i], st.q, st.support, st.seg_t, st.seg_c,
+                            st.seg_n, st.hold, st.end_t)
+
+
+@wp.kernel
+def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Programs, sl: Slots, dt: float,
+                preview: float, frames: wp.array3d(dtype=float), slot: int):
+    i = wp.tid()
+    if st.status[i] != 0:
+        record(st, i, frames, slot)
+        return
+    t = st.t[i]
+    # 7a. movements that start now must meet their initial conditions
+    if conditions(pr, sl, m, st, i, 0) == 0:
+        st.status[i] = 2
+        record(st, i, frames, slot)
+        return
+    # 2. the push of this time, on top of the contact forces of this state
     pb = st.push_body[i]
     if pb >= 0 and t >= st.push_start[i] and t < st.push_end[i]:
         f = st.push_force[i]
@@ -102,8 +131,12 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float
         record(st, i, frames, slot)
         return
     integrate(m, i, st.q, st.qd, st.qdd, dt)
-    t = t + dt
+    n = st.nstep[i] + 1
+    st.nstep[i] = n
+    t = float(n) * dt
     st.t[i] = t
+    # 2'. the new state's kinematics and contacts
+    sense(m, c, st, d, i)
     # 6. re-interpolation toward the ideal state at t + H
     for k in range(m.nv):
         j = m.dof_jnt[k]
@@ -111,18 +144,45 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, dt: float
             ideal = spline_eval(st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t, i, k, t + preview)
             st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], st.qdd[i, k], ideal,
                                             preview, dt)
+    # 7. conditions of the running movements on the new state
+    if conditions(pr, sl, m, st, i, 1) == 0:
+        st.status[i] = 2
     # 8. record
     record(st, i, frames, slot)
 
 
 @wp.kernel
-def set_dof_keys_kernel(st: State, k: int, nseg: int, seg_t: wp.array2d(dtype=float),
-                        seg_c: wp.array2d(dtype=wp.vec4), hold: wp.array(dtype=float), end_t: wp.array(dtype=float)):
-    """Replace DOF k's ideal trajectory by nseg segments ([N, S] arrays), then hold, from end_t [N]."""
-    i = wp.tid()
+def set_keys_kernel(st: State, ints: wp.array(dtype=int), floats: wp.array3d(dtype=float), S: int):
+    """New ideal trajectories for some instances and DOFs. ints: n rows, then D DOFs, then D
+    segment counts; floats [n, D, 5 S + 2]: segment start times (s) [S], coefficients [S, 4],
+    the value held after the last key and its time (s)."""
+    r, c = wp.tid()
+    n = floats.shape[0]
+    D = floats.shape[1]
+    i = ints[r]
+    k = ints[n + c]
+    nseg = ints[n + D + c]
     for s in range(nseg):
-        st.seg_t[i, k, s] = seg_t[i, s]
-        st.seg_c[i, k, s] = seg_c[i, s]
+        st.seg_t[i, k, s] = floats[r, c, s]
+        st.seg_c[i, k, s] = wp.vec4(floats[r, c, S + 4 * s], floats[r, c, S + 4 * s + 1],
+                                    floats[r, c, S + 4 * s + 2], floats[r, c, S + 4 * s + 3])
     st.seg_n[i, k] = nseg
-    st.hold[i, k] = hold[i]
-    st.end_t[i, k] = end_t[i]
+    st.hold[i, k] = floats[r, c, 5 * S]
+    st.end_t[i, k] = floats[r, c, 5 * S + 1]
+
+
+@wp.kernel
+def gather_state_kernel(st: State, rows: wp.array(dtype=int), out: wp.array2d(dtype=float)):
+    """out [n, nq + nv + nsp + 1]: q, qd, support (0 / 1) and time of the given instances."""
+    r = wp.tid()
+    i = rows[r]
+    nq = st.q.shape[1]
+    nv = st.qd.shape[1]
+    nsp = st.support.shape[1]
+    for k in range(nq):
+        out[r, k] = st.q[i, k]
+    for k in range(nv):
+        out[r, nq + k] = st.qd[i, k]
+    for k in range(nsp):
+        out[r, nq + nv + k] = float(st.support[i, k])
+    out[r, nq + nv + nsp] = st.t[i]

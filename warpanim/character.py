@@ -246,6 +246,7 @@ class Character:
     support_body: np.ndarray            # [nsp] body index
     support_pos: np.ndarray             # [V, nsp, 3] in the body frame, m
     support_radius: np.ndarray          # [V, nsp] m
+    support_groups: dict = dataclasses.field(default_factory=dict)  # name -> bodies / point patterns
     _device_models: dict = dataclasses.field(default_factory=dict, repr=False)
 
     @property
@@ -261,6 +262,24 @@ class Character:
     def free_root(self) -> bool:
         """Whether the first tree has a floating base (a free joint)."""
         return bool(len(self.jnt_type) and self.jnt_type[0] == FREE)
+
+    def support_group(self, name: str) -> np.ndarray:
+        """Indices of the support points a group names: a group of ``<model>.groups.toml``
+        beside the MJCF (a list of body names and point patterns), a body (all its points),
+        a point, or an fnmatch pattern over point names ("foot_l/heel_l/*")."""
+        import fnmatch
+        members = self.support_groups.get(name, [name])
+        idx = set()
+        for m in members:
+            if m in self.body_names:
+                idx |= {k for k, b in enumerate(self.support_body) if b == self.body_names.index(m) + 1}
+            else:
+                idx |= {k for k, p in enumerate(self.support_point_names) if fnmatch.fnmatchcase(p, m)}
+        if not idx:
+            groups = ", ".join(sorted(self.support_groups)) or "none"
+            raise KeyError(f"character '{self.name}': support group '{name}' names no support point "
+                           f"(groups: {groups}; or a body name, a point name or a pattern)")
+        return np.array(sorted(idx), np.int32)
 
     def rest_pose(self) -> np.ndarray:
         """q [V, nq] of the MJCF's reference pose for each variant: qpos0, with each free root
@@ -393,4 +412,23 @@ def _from_mj_model(m: mujoco.MjModel, name: str, source: str, text: str | None) 
         strength_pos=V(pos), strength_neg=V(neg),
         support_point_names=sp_names, support_body=_frozen(sp_body, np.int32),
         support_pos=V(sp_pos), support_radius=V(sp_radius),
+        support_groups=_support_groups(source),
     )
+
+
+def _support_groups(source: str) -> dict:
+    """Named support groups from ``<model>.groups.toml`` beside the MJCF, if there is one."""
+    import tomllib
+    path = pathlib.Path(source).with_name(pathlib.Path(source).stem + ".groups.toml")
+    if not path.is_file():
+        return {}
+    text = path.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise CharacterError(str(path), f"not valid TOML: {e}") from None
+    for k, v in data.items():
+        if not (isinstance(v, list) and v and all(isinstance(x, str) for x in v)):
+            line = next((n + 1 for n, s in enumerate(text.splitlines()) if s.split("=")[0].strip() == k), None)
+            raise CharacterError(str(path), f"group '{k}' must be a list of body names or point patterns", line)
+    return data

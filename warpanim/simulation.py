@@ -23,7 +23,8 @@ from .character import Character
 from .dynamics import _batch
 from .kernels.contact import Contact
 from .kernels.dynamics import make_data
-from .kernels.step import State, set_dof_keys_kernel, step_kernel
+from .kernels.conditions import Programs, Slots
+from .kernels.step import State, gather_state_kernel, sense_kernel, set_keys_kernel, step_kernel
 from .muscles import make_muscles
 from .splines import clamped_cubic
 
@@ -91,7 +92,7 @@ class Simulation:
         st = State()
         st.q, st.qd, st.qdd, st.qdd_cmd = z((n, ch.nq)), z((n, nv)), z((n, nv)), z((n, nv))
         st.need, st.tau, st.strain = z((n, nv)), z((n, nv)), z((n, nv, 2))
-        st.t, st.status = z(n), z(n, int)
+        st.nstep, st.t, st.status = z(n, int), z(n), z(n, int)
         nsp = max(len(ch.support_point_names), 1)
         st.support, st.anchor = z((n, nsp), int), z((n, nsp), wp.vec3)
         st.xfrc = z((n, ch.nbody, 6))
@@ -101,6 +102,7 @@ class Simulation:
         st.push_force, st.push_start, st.push_end = z(n, wp.vec3), z(n), z(n)
         self._st = st
         self._frame_buf = z((1, 1, 1))
+        self.attach_movements(*empty_plan(n, dev))
         self.set_state(ch.rest_pose()[np.arange(n) % ch.num_variants], np.zeros((n, nv)))
 
     def _contact(self, p: ContactParams) -> Contact:
@@ -130,6 +132,12 @@ class Simulation:
         for a in (st.qdd, st.qdd_cmd, st.strain, st.support, st.status, st.seg_n, st.end_t):
             a.zero_()
         st.hold.assign(self._dof_positions(q))
+        wp.launch(sense_kernel, dim=self.n, device=self.device, inputs=[self._m, self._c, st, self._d])
+
+    def attach_movements(self, programs: Programs, slots: Slots):
+        """The condition programs and per-track slots the step evaluates (the scheduler's)."""
+        self._pr, self._sl = programs, slots
+        self._graphs.clear()
 
     def _dof_positions(self, q: np.ndarray) -> np.ndarray:
         """Position of every velocity DOF [N, nv] (0 for a free joint's DOFs)."""
@@ -140,48 +148,77 @@ class Simulation:
                 out[:, ch.jnt_dofadr[j]] = q[:, ch.jnt_qposadr[j]]
         return out
 
-    def set_keys(self, dof, times, values):
+    def set_keys(self, dof, times, values, instances=None):
         """The ideal trajectory of one DOF (name or index), from its current state through keys.
 
-        times [K] or [N, K]: s from now, increasing, > 0; values [N, K] (rad or m). The C2 cubic
-        spline starts at the DOF's current position and velocity and ends at rest on the last key,
-        which it holds after that.
+        times [K] or [n, K]: s from now, increasing, > 0; values [n, K] (rad or m), n the number
+        of instances given (default: all N). The C2 cubic spline starts at the DOF's current
+        position and velocity and ends at rest on the last key, which it holds after that.
         """
-        ch = self.ch
-        k = ch.dof_index(dof)
-        if ch.jnt_type[ch.dof_jnt[k]] == 0:
-            raise ValueError(f"DOF '{ch.dof_names[k]}' belongs to the free root, which is unactuated")
-        values = np.asarray(values, float)
-        times = np.asarray(times, float)
-        if values.ndim == 1 and self.n == 1:
-            values = values[None]
-        if values.ndim != 2 or values.shape[0] != self.n:
-            raise ValueError(f"values must have shape [{self.n}, K], got {list(values.shape)}")
-        K = values.shape[1]
-        times = np.broadcast_to(times, (self.n, K)) if times.ndim == 1 else times
-        if times.shape != (self.n, K):
-            raise ValueError(f"times must have shape [{K}] or [{self.n}, {K}], got {list(np.shape(times))}")
-        if K < 1 or K > self.max_keys:
-            raise ValueError(f"between 1 and max_keys={self.max_keys} keys per DOF, got {K}")
-        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
-            raise ValueError("times and values must be finite")
-        if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
-            raise ValueError("key times must be > 0 (s from now) and strictly increasing")
-        j = ch.dof_jnt[k]
-        p0 = self._st.q.numpy()[:, ch.jnt_qposadr[j]].astype(float)
-        v0 = self._st.qd.numpy()[:, k].astype(float)
-        now = self._st.t.numpy().astype(float)
-        knots = np.hstack([np.zeros((self.n, 1)), times])
-        coef = clamped_cubic(knots, np.hstack([p0[:, None], values]), v0)
-        seg_t = np.zeros((self.n, self.max_keys), np.float32)
-        seg_c = np.zeros((self.n, self.max_keys, 4), np.float32)
-        seg_t[:, :K] = now[:, None] + knots[:, :-1]
-        seg_c[:, :K] = coef
+        rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
+        if len(rows) and (rows.min() < 0 or rows.max() >= self.n):
+            raise ValueError(f"instances must lie in 0..{self.n - 1}")
+        q, qd, _, now = self.rows_state(rows)
+        self.upload_keys(rows, {dof: (times, values)}, q, qd, now)
+
+    def rows_state(self, rows: np.ndarray):
+        """q [n, nq], qd [n, nv], support [n, nsp] (bool) and time [n] (s) of some instances,
+        read from the device in one copy."""
+        ch, n = self.ch, len(rows)
+        if n == 0:
+            return (np.zeros((0, ch.nq)), np.zeros((0, ch.nv)), np.zeros((0, len(ch.support_point_names)), bool),
+                    np.zeros(0))
+        nsp = self._st.support.shape[1]
+        out = wp.empty((n, ch.nq + ch.nv + nsp + 1), dtype=float, device=self.device)
+        wp.launch(gather_state_kernel, dim=n, device=self.device,
+                  inputs=[self._st, wp.array(rows.astype(np.int32), dtype=int, device=self.device), out])
+        a = out.numpy().astype(float)
+        nq, nv = ch.nq, ch.nv
+        return (a[:, :nq], a[:, nq:nq + nv], a[:, nq + nv:nq + nv + len(ch.support_point_names)] > 0.5, a[:, -1])
+
+    def upload_keys(self, rows: np.ndarray, keys: dict, q: np.ndarray, qd: np.ndarray, now: np.ndarray,
+                    owner: str = ""):
+        """Ideal trajectories {dof: (times, values)} (see set_keys) for instances ``rows``, whose
+        q, qd and time (s) are given: one spline fit per DOF on the host, one upload."""
+        ch, n, S = self.ch, len(rows), self.max_keys
+        if n == 0 or not keys:
+            return
+        who = f"{owner}: " if owner else ""
+        dofs, nseg, floats = [], [], np.zeros((n, len(keys), 5 * S + 2), np.float32)
+        for c, (dof, (times, values)) in enumerate(keys.items()):
+            k = ch.dof_index(dof)
+            name = ch.dof_names[k]
+            if ch.jnt_type[ch.dof_jnt[k]] == 0:
+                raise ValueError(f"{who}DOF '{name}' belongs to the free root, which is unactuated")
+            values, times = np.asarray(values, float), np.asarray(times, float)
+            if values.ndim == 1:
+                values = np.broadcast_to(values, (n, len(values)))
+            if values.ndim != 2 or values.shape[0] != n:
+                raise ValueError(f"{who}'{name}': values must have shape [{n}, K], got {list(values.shape)}")
+            K = values.shape[1]
+            times = np.broadcast_to(times, (n, K)) if times.ndim == 1 else times
+            if times.shape != (n, K):
+                raise ValueError(f"{who}'{name}': times must have shape [{K}] or [{n}, {K}], "
+                                 f"got {list(np.shape(times))}")
+            if K < 1 or K > S:
+                raise ValueError(f"{who}'{name}': between 1 and max_keys={S} keys per DOF, got {K}")
+            if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
+                raise ValueError(f"{who}'{name}': key times and values must be finite")
+            if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
+                raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
+            p0 = q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]
+            knots = np.hstack([np.zeros((n, 1)), times])
+            coef = clamped_cubic(knots, np.hstack([p0[:, None], values]), qd[:, k])
+            floats[:, c, :K] = now[:, None] + knots[:, :-1]
+            floats[:, c, S:S + 4 * K] = coef.reshape(n, 4 * K)
+            floats[:, c, 5 * S] = values[:, -1]
+            floats[:, c, 5 * S + 1] = now + times[:, -1]
+            dofs.append(k)
+            nseg.append(K)
         dev = self.device
-        wp.launch(set_dof_keys_kernel, dim=self.n, device=dev, inputs=[
-            self._st, k, K, wp.array(seg_t, dtype=float, device=dev), wp.array(seg_c, dtype=wp.vec4, device=dev),
-            wp.array(values[:, -1].astype(np.float32), dtype=float, device=dev),
-            wp.array((now + times[:, -1]).astype(np.float32), dtype=float, device=dev)])
+        ints = np.concatenate([rows, dofs, nseg]).astype(np.int32)
+        wp.launch(set_keys_kernel, dim=(n, len(dofs)), device=dev, inputs=[
+            self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev), S])
 
     def push(self, body: str | int, force, start: float, duration: float):
         """Push a body (name or index) with force [3] or [N, 3] (N, world, at its CoM) from
@@ -212,20 +249,25 @@ class Simulation:
             self._graphs.clear()
         slot_of = {local: f for f, (_, local) in enumerate(slots)}
 
-        def launch_all():
-            for k in range(n):
-                wp.launch(step_kernel, dim=self.n, device=self.device, inputs=[
-                    self._m, self._mu, self._c, self._st, self._d, self.dt, self.preview, self._frame_buf,
-                    slot_of.get(k, -1)])
+        def launch(slot, record=False):
+            return wp.launch(step_kernel, dim=self.n, device=self.device, record_cmd=record, inputs=[
+                self._m, self._mu, self._c, self._st, self._d, self._pr, self._sl, self.dt, self.preview,
+                self._frame_buf, slot])
 
         if wp.get_device(self.device).is_cuda:
             if key not in self._graphs:
                 with wp.ScopedCapture(device=self.device) as cap:
-                    launch_all()
+                    for k in range(n):
+                        launch(slot_of.get(k, -1))
                 self._graphs[key] = cap.graph
             wp.capture_launch(self._graphs[key])
-        else:
-            launch_all()
+        else:  # a recorded launch: the arguments are packed once, not at every step
+            if "cpu" not in self._graphs:
+                self._graphs["cpu"] = launch(-1, record=True)
+            cmd = self._graphs["cpu"]
+            for k in range(n):
+                cmd.set_param_at_index(10, slot_of.get(k, -1))
+                cmd.launch()
         if nframes:
             self._frames.append(wp.clone(self._frame_buf[:nframes]))
             self._frame_steps += [s for s, _ in slots]
@@ -247,9 +289,23 @@ class Simulation:
     strain = property(lambda self: self._st.strain.numpy(), doc="[N, nv, 2] muscle strains in [0, 1]")
     support = property(lambda self: self._st.support.numpy()[:, :len(self.ch.support_point_names)].astype(bool),
                        doc="[N, n_support_points] which support points touch")
-    status = property(lambda self: self._st.status.numpy(), doc="[N] 0 running, 1 failed (frozen)")
+    status = property(lambda self: self._st.status.numpy(),
+                      doc="[N] 0 running, 1 failed (non-finite or runaway; frozen), 2 stopped by a condition")
 
     @property
     def time(self) -> float:
         """Simulated time, s."""
         return self.steps * self.dt
+
+
+def empty_plan(n: int, device) -> tuple[Programs, Slots]:
+    """Programs and slots of no movements: one track, empty."""
+    z = lambda shape, dt=int: wp.zeros(shape, dtype=dt, device=device)  # noqa: E731
+    pr = Programs()
+    pr.op, pr.arg, pr.leaf = z(1), z(1), z(1)
+    pr.node_prog, pr.group_start, pr.group_pts = z((1, 6)), z(2), z(1)
+    sl = Slots()
+    sl.node = wp.full((n, 1), -1, dtype=int, device=device)
+    sl.start, sl.fresh, sl.latch = z((n, 1)), z((n, 1)), z((n, 1))
+    sl.leaf = z((n, 1, 1), wp.vec2)
+    return pr, sl

@@ -1,0 +1,108 @@
+"""``ElementaryMovement``: the paper's BasicMovement(t, state, {Param}) -> {StatePair}.
+
+An elementary movement owns some DOFs, has typed parameters, initial / intermediate / final
+conditions, a nominal duration, and emits keys for its DOFs, vectorised over the instances
+that start it:
+
+    class Nod(wa.ElementaryMovement):
+        name = "nod"
+        dofs = ("neck_flex",)
+        params = (wa.Param("depth", "float", (0.0, 0.6), 0.3, "rad", "how far the head drops"),
+                  wa.Param("time", "float", (0.2, 3.0), 0.8, "s", "down and up again"))
+        final = wa.Elapsed(at_least=1.0, relative=True)          # the default
+
+        def duration(self, params):
+            return params["time"]
+
+        def keys(self, t, state, params):
+            T = params["time"]
+            return {"neck_flex": (np.stack([T / 2, T], 1), np.stack([params["depth"], 0 * T], 1))}
+
+``keys(t, state, params)``: t [n] s since the movement started (0 at the start; later with
+``feedback = True``, when it is run again at every scheduler tick), state a
+``MovementState`` of those n instances, params {name: [n] values}. It returns
+{dof: (times, values)}: times [K] or [n, K] in s from now (> 0, increasing), values [n, K]
+or [K] in rad or m, for DOFs among ``dofs``. Past its last key a DOF holds that value.
+
+Movements written as TOML files are loaded by ``warpanim.load_movement`` (movement_file.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .conditions import Condition, Elapsed
+from .params import Param
+
+DEFAULT_FINAL = Elapsed(at_least=1.0, relative=True)
+
+
+class MovementError(ValueError):
+    pass
+
+
+class MovementState:
+    """The state of the n instances a movement is computed for: q [n, nq], qd [n, nv],
+    support [n, nsp] (bool), time [n] (s); ``p(dof)`` and ``v(dof)`` read one DOF [n]."""
+
+    def __init__(self, ch, q, qd, support, time):
+        self.ch, self.q, self.qd, self.support, self.time = ch, q, qd, support, time
+
+    def p(self, dof) -> np.ndarray:
+        k = self.ch.dof_index(dof)
+        return self.q[:, self.ch.jnt_qposadr[self.ch.dof_jnt[k]]].astype(float)
+
+    def v(self, dof) -> np.ndarray:
+        return self.qd[:, self.ch.dof_index(dof)].astype(float)
+
+    def touching(self, group: str) -> np.ndarray:
+        """[n] whether any support point of the group touches."""
+        return self.support[:, self.ch.support_group(group)].any(1)
+
+
+class ElementaryMovement:
+    """Base class of elementary movements; see the module docstring. Subclasses set the class
+    attributes and implement ``keys`` (and ``duration`` unless it is 1 s)."""
+
+    name: str = ""
+    doc: str = ""
+    dofs: tuple = ()
+    params: tuple = ()
+    initial: Condition | None = None
+    intermediate: Condition | None = None
+    final: Condition | None = None
+    feedback: bool = False
+
+    @property
+    def param_dict(self) -> dict[str, Param]:
+        return {p.name: p for p in self.params}
+
+    @property
+    def final_condition(self) -> Condition:
+        return self.final if self.final is not None else DEFAULT_FINAL
+
+    def duration(self, params: dict) -> np.ndarray:
+        """Nominal duration [n] (s) for the given parameters."""
+        return np.full(len(next(iter(params.values()))) if params else 1, 1.0)
+
+    def keys(self, t: np.ndarray, state: MovementState, params: dict) -> dict:
+        raise NotImplementedError(f"movement '{self.name}' does not define keys()")
+
+    def check(self, ch):
+        """Errors in the declaration against character ch (DOFs, parameter names)."""
+        if not self.name:
+            raise MovementError(f"{type(self).__name__}: a movement needs a name")
+        for d in self.dofs:
+            try:
+                k = ch.dof_index(d)
+            except (KeyError, IndexError) as e:
+                raise MovementError(f"movement '{self.name}': {e.args[0]}") from None
+            if ch.jnt_type[ch.dof_jnt[k]] == 0:
+                raise MovementError(f"movement '{self.name}': '{d}' belongs to the free root, which no "
+                                    "muscle drives")
+        names = [p.name for p in self.params]
+        if len(set(names)) != len(names):
+            raise MovementError(f"movement '{self.name}': parameter names repeat: {names}")
+
+    def __repr__(self):
+        return f"<{type(self).__name__} '{self.name}' dofs={list(self.dofs)}>"

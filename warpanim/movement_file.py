@@ -1,0 +1,274 @@
+"""Movements written as TOML files: ``wa.load_movement(path, library=None)``.
+
+An elementary movement::
+
+    name = "raise_arm"                  # default: the file's stem
+    doc = "Raise the right arm forward."
+    duration = "time"                   # nominal duration, s (number or expression)
+    dofs = ["shoulder_flex_r"]          # default: the DOFs its keys drive
+
+    [params.angle]                      # type, domain, default, unit, doc (warpanim.params)
+    type = "float"
+    domain = [0.0, 3.0]
+    default = 1.5
+    unit = "rad"
+
+    [[keys]]
+    dof = "shoulder_flex_r"
+    times = ["time / 2", "time"]        # s from the movement's start
+    values = ["angle / 2", "angle"]     # absolute (rad or m); or
+    # offsets = [0.2, 0.4]              # added to the DOF's value when the movement starts
+
+    [conditions]                        # warpanim.conditions.from_dict
+    initial = { support = "feet" }
+    final = { elapsed = [1.0, inf], relative = true }
+
+Expressions (warpanim.expr, never ``eval``) read the parameters, ``duration`` and, in key
+values, ``current`` (the DOF's value at the start).
+
+A compound movement has ``[[track]]`` tables instead of keys::
+
+    name = "greet"
+    [[track]]
+    parts = ["raise_arm", { movement = "nod", label = "nod", params = { depth = 0.2 }, gap = 0.1 }]
+    [[track]]
+    parts = ["squat"]
+    [[sync]]
+    kind = "start-start"                # or "start-end"
+    a = "raise_arm"
+    b = "squat"
+    delay = 0.5                         # s after a starts (start-start) or ends (start-end)
+    [merge]
+    time = ["raise_arm.time", "squat.time"]
+    [group]
+    arms = ["wave_l", "wave_r"]
+
+Parts name movements of ``library`` ({name: movement}) or TOML files beside this one
+(``<name>.toml``, or a relative path).
+"""
+
+from __future__ import annotations
+
+import pathlib
+import tomllib
+
+import numpy as np
+
+from .compound import CompoundMovement, Part, StartEnd, StartStart
+from .conditions import ConditionError, from_dict
+from .expr import Expr, ExprError
+from .movement import ElementaryMovement, MovementError
+from .params import Param, ParamError
+
+
+def _line(text: str, *needles: str) -> int | None:
+    """Best-effort line (1-based) of the first line that holds every needle."""
+    for n, s in enumerate(text.splitlines()):
+        if all(x in s for x in needles):
+            return n + 1
+    return None
+
+
+class _Where:
+    """Error messages that name the file and, where it can be found, the line."""
+
+    def __init__(self, path: pathlib.Path, text: str):
+        self.path, self.text = path, text
+
+    def error(self, message: str, *needles: str) -> MovementError:
+        line = _line(self.text, *needles) if needles else None
+        return MovementError(f"{self.path}{f':{line}' if line else ''}: {message}")
+
+
+def load_movement(path, library: dict | None = None):
+    """An ElementaryMovement or CompoundMovement from a TOML file."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise MovementError(f"{path}: no such movement file")
+    text = path.read_text()
+    w = _Where(path, text)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise MovementError(f"{path}: not valid TOML: {e}") from None
+    if "track" in data:
+        return _compound(data, w, library or {})
+    return TomlMovement(data, w)
+
+
+def _params(data, w) -> tuple:
+    out = []
+    for name, spec in data.get("params", {}).items():
+        if not isinstance(spec, dict):
+            raise w.error(f"[params.{name}] must be a table (type, domain, default, unit, doc)", name)
+        extra = sorted(set(spec) - {"type", "domain", "default", "unit", "doc"})
+        if extra:
+            raise w.error(f"[params.{name}]: unknown key '{extra[0]}' (allowed: type, domain, default, unit, doc)",
+                          extra[0])
+        try:
+            out.append(Param(name, spec.get("type", "float"), spec.get("domain"), spec.get("default"),
+                             spec.get("unit", ""), spec.get("doc", "")))
+        except ParamError as e:
+            raise w.error(str(e), f"[params.{name}]") from None
+    return tuple(out)
+
+
+def _conditions(data, w, known: set[str]) -> dict:
+    conds = data.get("conditions", {})
+    extra = sorted(set(conds) - {"initial", "intermediate", "final"})
+    if extra:
+        raise w.error(f"[conditions]: unknown key '{extra[0]}' (allowed: initial, intermediate, final)", extra[0])
+    out = {}
+    for role, spec in conds.items():
+        try:
+            c = from_dict(spec, f"conditions.{role}")
+        except (ConditionError, ExprError) as e:
+            raise w.error(str(e), role) from None
+        for leaf in c.leaves():
+            for e in [getattr(leaf, a) for a in ("near", "within", "at_least", "at_most") if hasattr(leaf, a)]:
+                if isinstance(e, Expr) and e.names - known:
+                    raise w.error(f"conditions.{role}: unknown name '{sorted(e.names - known)[0]}' in {e!r} "
+                                  f"(known: {', '.join(sorted(known))})", role)
+        out[role] = c
+    return out
+
+
+class TomlMovement(ElementaryMovement):
+    """An elementary movement read from a TOML file (see the module docstring)."""
+
+    def __init__(self, data: dict, w: _Where):
+        allowed = {"name", "doc", "duration", "dofs", "params", "keys", "conditions"}
+        extra = sorted(set(data) - allowed)
+        if extra:
+            raise w.error(f"unknown key '{extra[0]}' (allowed: {', '.join(sorted(allowed))})", extra[0])
+        self.source = str(w.path)
+        self.name = str(data.get("name", w.path.stem))
+        self.doc = str(data.get("doc", ""))
+        self.params = _params(data, w)
+        names = {p.name for p in self.params}
+        try:
+            self._duration = Expr(data.get("duration", 1.0))
+        except ExprError as e:
+            raise w.error(f"duration: {e}", "duration") from None
+        if self._duration.names - names:
+            raise w.error(f"duration: unknown name '{sorted(self._duration.names - names)[0]}' "
+                          f"(parameters: {', '.join(sorted(names)) or 'none'})", "duration")
+        self._keys = []
+        for j, k in enumerate(data.get("keys", [])):
+            self._keys.append(self._key(j, k, w, names | {"duration"}))
+        if not self._keys:
+            raise w.error("an elementary movement needs [[keys]] (or [[track]] for a compound)")
+        self.dofs = tuple(data.get("dofs", dict.fromkeys(k[0] for k in self._keys)))
+        for dof, *_ in self._keys:
+            if dof not in self.dofs:
+                raise w.error(f"keys for '{dof}', which is not among dofs = {list(self.dofs)}", f'"{dof}"')
+        conds = _conditions(data, w, names | {"duration"})
+        self.initial, self.intermediate = conds.get("initial"), conds.get("intermediate")
+        self.final = conds.get("final")
+        self._where = w
+
+    def _key(self, j, k, w, known):
+        where = f"keys[{j}]"
+        if not isinstance(k, dict) or "dof" not in k or "times" not in k:
+            raise w.error(f"{where}: a [[keys]] entry needs dof and times, and values or offsets")
+        extra = sorted(set(k) - {"dof", "times", "values", "offsets"})
+        if extra:
+            raise w.error(f"{where}: unknown key '{extra[0]}' (allowed: dof, times, values, offsets)", extra[0])
+        if ("values" in k) == ("offsets" in k):
+            raise w.error(f"{where}: give exactly one of values (absolute) or offsets (from the current value)",
+                          f'"{k["dof"]}"')
+        offset = "offsets" in k
+        vals = k["offsets" if offset else "values"]
+        times = k["times"]
+        if not isinstance(times, list) or not isinstance(vals, list) or len(times) != len(vals) or not times:
+            raise w.error(f"{where}: times and {'offsets' if offset else 'values'} must be lists of the same "
+                          "length, at least one", f'"{k["dof"]}"')
+        try:
+            te = [Expr(x) for x in times]
+            ve = [Expr(x) for x in vals]
+        except ExprError as e:
+            raise w.error(f"{where}: {e}", f'"{k["dof"]}"') from None
+        for e in te + ve:
+            bad = e.names - known - ({"current"} if e in ve else set())
+            if bad:
+                raise w.error(f"{where}: unknown name '{sorted(bad)[0]}' in {e!r} (known: "
+                              f"{', '.join(sorted(known | {'current'}))})", str(e.source))
+        return str(k["dof"]), te, ve, offset
+
+    def check(self, ch):
+        try:
+            super().check(ch)
+        except MovementError as e:
+            raise self._where.error(str(e)) from None
+
+    def duration(self, params):
+        n = len(next(iter(params.values()))) if params else 1
+        return np.broadcast_to(np.asarray(self._duration(params), float), (n,)).copy()
+
+    def keys(self, t, state, params):
+        n = len(t)
+        env = dict(params, duration=self.duration(params) if params else np.full(n, float(self._duration({}))))
+        out = {}
+        for j, (dof, te, ve, offset) in enumerate(self._keys):
+            cur = state.p(dof)
+            e = dict(env, current=cur)
+            times = np.stack([np.broadcast_to(np.asarray(x(e), float), (n,)) for x in te], 1)
+            vals = np.stack([np.broadcast_to(np.asarray(x(e), float), (n,)) for x in ve], 1)
+            if offset:
+                vals = vals + cur[:, None]
+            bad = ~((times[:, 0] > 0) & np.all(np.diff(times, axis=1) > 0, axis=1) & np.isfinite(vals).all(1))
+            if bad.any():
+                r = int(np.argmax(bad))
+                raise self._where.error(f"keys[{j}] ('{dof}'): times must be > 0 and increasing and values finite; "
+                                        f"for the parameters of instance row {r} they are {times[r].tolist()} -> "
+                                        f"{vals[r].tolist()}", f'"{dof}"')
+            out[dof] = (times, vals)
+        return out
+
+
+def _compound(data, w, library):
+    allowed = {"name", "doc", "track", "sync", "merge", "group", "params"}
+    extra = sorted(set(data) - allowed)
+    if extra:
+        raise w.error(f"unknown key '{extra[0]}' in a compound movement (allowed: {', '.join(sorted(allowed))})",
+                      extra[0])
+
+    def resolve(ref):
+        if ref in library:
+            return library[ref]
+        for p in (w.path.parent / ref, w.path.parent / f"{ref}.toml"):
+            if p.is_file():
+                return load_movement(p, library)
+        raise w.error(f"part '{ref}' is neither a library movement nor a file beside this one", f'"{ref}"')
+
+    tracks = []
+    for j, tr in enumerate(data["track"]):
+        parts = tr.get("parts") if isinstance(tr, dict) else None
+        if not isinstance(parts, list) or not parts:
+            raise w.error(f"track[{j}]: parts = [movement, ...] with at least one part", "[[track]]")
+        items = []
+        for p in parts:
+            if isinstance(p, str):
+                items.append(Part(resolve(p)))
+            elif isinstance(p, dict) and "movement" in p:
+                extra = sorted(set(p) - {"movement", "label", "params", "gap"})
+                if extra:
+                    raise w.error(f"track[{j}]: unknown key '{extra[0]}' in a part (allowed: movement, label, "
+                                  "params, gap)", extra[0])
+                items.append(Part(resolve(p["movement"]), p.get("label"), p.get("params", {}), p.get("gap", 0.0)))
+            else:
+                raise w.error(f"track[{j}]: a part is a movement name or {{movement = ..., label, params, gap}}",
+                              "[[track]]")
+        tracks.append(items)
+    syncs = []
+    for s in data.get("sync", []):
+        kind = s.get("kind")
+        if kind not in ("start-start", "start-end") or "a" not in s or "b" not in s:
+            raise w.error("[[sync]] needs kind = \"start-start\" or \"start-end\", a and b", "kind")
+        cls = StartStart if kind == "start-start" else StartEnd
+        syncs.append(cls(s["a"], s["b"], float(s.get("delay", 0.0))))
+    try:
+        return CompoundMovement(str(data.get("name", w.path.stem)), tracks, syncs, merge=data.get("merge"),
+                                group=data.get("group"), defaults=data.get("params"), doc=str(data.get("doc", "")))
+    except (MovementError, ParamError) as e:
+        raise w.error(str(e)) from None

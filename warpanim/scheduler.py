@@ -1,0 +1,312 @@
+"""``Scheduler``: runs a movement (elementary or compound) for every instance of a Simulation.
+
+    sched = wa.Scheduler(sim, movement, params={"depth": np.linspace(0.1, 0.5, N)}, tick=None)
+    sched.run()                      # until every instance is done or stopped (or ``duration`` s)
+    sched.status                     # [N] RUNNING, DONE, FAILED (a condition), BROKEN (non-finite state)
+    sched.events                     # structured array: instance, step, time, node, kind
+    sched.log(i)                     # instance i's events as readable lines
+
+Conditions are evaluated on the device every step and latched with the step at which they
+held (kernels/conditions.py). Between chunks of steps the scheduler reads the latches once
+and, for the instances whose latches changed only, vectorised over them (no Python loop over
+instances):
+* a failed initial or intermediate condition: the device has already frozen the instance;
+  it is marked FAILED with the movement, the condition and the time;
+* a final condition held: the movement ends at the latched step; the movements waiting for
+  it start once their other constraints are met: their ``keys`` run once for all instances
+  that start them now, and the new splines and condition numbers are uploaded for those rows.
+Start times that depend only on known events (start-start delays, gaps after an end) end a
+chunk exactly there, so such starts happen at their step whatever the tick. A start that
+waits for an end with no gap happens at the first tick after the end (the next step with
+tick = dt, the default for small batches).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .compound import as_compound
+from .conditions import Elapsed, compile_condition, leaf_values
+from .kernels.conditions import Programs, Slots, set_slots_kernel
+from .movement import MovementError, MovementState
+from .params import resolve_params
+
+RUNNING, DONE, FAILED, BROKEN = 0, 1, 2, 3
+STATUS_NAMES = ("running", "done", "failed", "broken")
+EVENT_KINDS = ("start", "end", "fail", "broken", "done")
+EVENT_DTYPE = np.dtype([("instance", np.int32), ("step", np.int64), ("time", np.float64), ("node", np.int32),
+                        ("kind", np.int8)])
+PENDING, ACTIVE, ENDED = 0, 1, 2
+SMALL_BATCH = 256  # instances up to which the default tick is every step
+LARGE_TICK = 0.01  # s: the default tick of larger batches
+
+
+class Scheduler:
+    """See the module docstring. tick: s of simulated time between scheduler ticks (None:
+    every step for up to 256 instances, else 10 ms)."""
+
+    def __init__(self, sim, movement, params: dict | None = None, tick: float | None = None):
+        self.sim, self.ch = sim, sim.ch
+        self.movement = c = as_compound(movement)
+        N, ch = sim.n, sim.ch
+        for node in c.nodes:
+            node.movement.check(ch)
+        self.params = resolve_params(c.param_dict, params, N, f"movement '{c.name}'")
+        self.node_params = c.node_params(self.params, N)
+        if tick is None:
+            tick = sim.dt if N <= SMALL_BATCH else LARGE_TICK
+        self.tick_steps = max(1, int(round(tick / sim.dt)))
+        self._compile()
+        nn = len(c.nodes)
+        self.node_state = np.zeros((N, nn), np.int8)
+        self.start_step = np.full((N, nn), -1, np.int64)
+        self.end_step = np.full((N, nn), -1, np.int64)
+        self.status = np.zeros(N, np.int8)
+        self.failure = {}  # instance -> why it stopped
+        self.slot_node = np.full((N, c.ntracks), -1, np.int32)
+        self._events = []
+        self._deps = [([(a, g) for a, b2, g in c.after_end if b2 == b], [(a, d) for a, b2, d in c.after_start if b2 == b])
+                      for b in range(nn)]
+        self._dependents = [sorted({b for a2, b, _ in c.after_end + c.after_start if a2 == a}) for a in range(nn)]
+        self._due = np.full((N, nn), -1, np.int64)  # step at which a pending node may start, -1 unknown
+        first = sim.steps
+        for b in range(nn):
+            if not self._deps[b][0] and not self._deps[b][1]:
+                self._due[:, b] = first
+        self._pending_rows = np.arange(N)
+
+    # --------------------------------------------------------------------------- compiling
+
+    def _compile(self):
+        ch, sim, c = self.ch, self.sim, self.movement
+        groups, ops, node_prog, self._leaves, self._roles = [], [], [], [], []
+        for node in c.nodes:
+            m, rng, leaves = node.movement, [], []
+            for cond in (m.initial, m.intermediate, m.final_condition):
+                try:
+                    prog, lv = compile_condition(cond, ch, groups, len(leaves))
+                except (ValueError, KeyError) as e:
+                    raise MovementError(f"movement '{m.name}' ({node.path}): {e.args[0]}") from None
+                rng += [len(ops), len(ops) + len(prog)]
+                ops += prog
+                leaves += lv
+            node_prog.append(rng)
+            self._leaves.append(leaves)
+        dev, N = sim.device, sim.n
+        L = max(1, max(len(lv) for lv in self._leaves))
+        pts = [ch.support_group(g) for g in groups]
+        i32 = lambda a: wp.array(np.asarray(a, np.int32).reshape(-1) if len(a) else np.zeros(1, np.int32),  # noqa
+                                 dtype=int, device=dev)
+        pr = Programs()
+        ops = np.array(ops, np.int32).reshape(-1, 3)
+        pr.op, pr.arg, pr.leaf = i32(ops[:, 0]), i32(ops[:, 1]), i32(ops[:, 2])
+        pr.node_prog = wp.array(np.array(node_prog, np.int32), dtype=int, device=dev)
+        pr.group_start = i32(np.cumsum([0] + [len(p) for p in pts]))
+        pr.group_pts = i32(np.concatenate(pts) if pts else [])
+        sl = Slots()
+        T = c.ntracks
+        sl.node = wp.full((N, T), -1, dtype=int, device=dev)
+        sl.start, sl.fresh, sl.latch = (wp.zeros((N, T), dtype=int, device=dev) for _ in range(3))
+        sl.leaf = wp.zeros((N, T, L), dtype=wp.vec2, device=dev)
+        self._L, self._sl = L, sl
+        self._latch_host = wp.empty((N, T), dtype=int, device="cpu", pinned=wp.get_device(dev).is_cuda)
+        self._status_host = wp.empty(N, dtype=int, device="cpu", pinned=wp.get_device(dev).is_cuda)
+        sim.attach_movements(pr, sl)
+
+    # ----------------------------------------------------------------------------- running
+
+    @property
+    def running(self) -> np.ndarray:
+        return self.status == RUNNING
+
+    def run(self, duration: float | None = None, max_duration: float = 600.0):
+        """Step until every instance is done or stopped, or for ``duration`` s; with no duration,
+        at most ``max_duration`` s (the instances still running then stay RUNNING)."""
+        sim = self.sim
+        limit = sim.steps + int(round((duration if duration is not None else max_duration) / sim.dt))
+        while True:
+            self._tick()
+            if sim.steps >= limit or (duration is None and not self.running.any()):
+                break
+            n = min(self.tick_steps, limit - sim.steps)
+            due = self._due[self.running][self.node_state[self.running] == PENDING]
+            due = due[due > sim.steps]
+            if len(due):
+                n = min(n, int(due.min()) - sim.steps)
+            sim.step(max(n, 1))
+        return self
+
+    def _tick(self):
+        sim, now = self.sim, self.sim.steps
+        wp.copy(self._latch_host, self._sl.latch)
+        wp.copy(self._status_host, sim._st.status)
+        wp.synchronize_device(sim.device)
+        latch, dev_status = self._latch_host.numpy(), self._status_host.numpy()
+        broken = np.nonzero((dev_status == 1) & self.running)[0]
+        if len(broken):
+            self.status[broken] = BROKEN
+            self._log(broken, now, -1, "broken")
+            for i in broken:
+                self.failure[int(i)] = f"non-finite or runaway state at t = {now * sim.dt:.3f} s (frozen)"
+        rows, slots = np.nonzero(latch)
+        touched = rows
+        if len(rows):
+            kind, step = latch[rows, slots] & 3, latch[rows, slots] >> 2
+            nodes = self.slot_node[rows, slots]
+            self._clear(rows, slots)
+            ok = kind == 1
+            self.node_state[rows[ok], nodes[ok]] = ENDED
+            self.end_step[rows[ok], nodes[ok]] = step[ok]
+            self._log_each(rows[ok], step[ok], nodes[ok], "end")
+            for r, s, nd, k in zip(rows[~ok], step[~ok], nodes[~ok], kind[~ok]):
+                self._fail(int(r), int(s), int(nd), "initial" if k == 3 else "intermediate")
+            self._update_due(np.unique(rows[ok]), np.unique(nodes[ok]))
+        self._start_due(now)
+        if len(touched):
+            finished = np.unique(touched)
+            finished = finished[self.running[finished] & (self.node_state[finished] == ENDED).all(1)]
+            if len(finished):
+                self.status[finished] = DONE
+                self._log(finished, now, -1, "done")
+        self._feedback(now)
+
+    def _fail(self, i, step, node, role):
+        m = self.movement.nodes[node].movement
+        cond = m.initial if role == "initial" else m.intermediate
+        self.status[i] = FAILED
+        self.failure[i] = (f"movement '{self.movement.nodes[node].path}': {role} condition {cond} failed at "
+                           f"t = {step * self.sim.dt:.3f} s")
+        self._log(np.array([i]), step, node, "fail")
+
+    def _update_due(self, rows, nodes):
+        """Recompute the due step of the nodes that depend on ``nodes``, for ``rows``."""
+        if not len(rows):
+            return
+        dt = self.sim.dt
+        for b in sorted({d for a in nodes for d in self._dependents[a]}):
+            after_end, after_start = self._deps[b]
+            due = np.zeros(len(rows), np.int64)
+            known = np.ones(len(rows), bool)
+            for a, gap in after_end:
+                e = self.end_step[rows, a]
+                known &= e >= 0
+                due = np.maximum(due, e + int(round(gap / dt)))
+            for a, delay in after_start:
+                s = self.start_step[rows, a]
+                known &= s >= 0
+                due = np.maximum(due, s + int(round(delay / dt)))
+            self._due[rows, b] = np.where(known, due, -1)
+
+    def _start_due(self, now):
+        """Start every pending node that is due now, repeating for starts that make others due."""
+        while True:
+            ready = (self.node_state == PENDING) & (self._due >= 0) & (self._due <= now) & self.running[:, None]
+            if not ready.any():
+                return
+            rows_any = np.nonzero(ready.any(1))[0]
+            q, qd, support, time = self.sim.rows_state(rows_any)
+            where = {int(r): j for j, r in enumerate(rows_any)}
+            started_nodes = []
+            for b in np.nonzero(ready.any(0))[0]:
+                rows = np.nonzero(ready[:, b])[0]
+                sel = np.array([where[int(r)] for r in rows]) if len(rows) != len(rows_any) else np.arange(len(rows))
+                self._start(int(b), rows, q[sel], qd[sel], support[sel], time[sel], now)
+                started_nodes.append(int(b))
+            self._update_due(rows_any, started_nodes)
+
+    def _start(self, b, rows, q, qd, support, time, now):
+        node = self.movement.nodes[b]
+        m, n = node.movement, len(rows)
+        params = {k: v[rows] for k, v in self.node_params[b].items()}
+        keys = self._keys(node, np.zeros(n), MovementState(self.ch, q, qd, support, time), params)
+        self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
+        env = dict(params, duration=np.asarray(m.duration(params), float))
+        lv = leaf_values(self._leaves[b], self.ch, env, env["duration"], n)
+        for j, leaf in enumerate(self._leaves[b]):  # elapsed intervals in whole steps
+            if isinstance(leaf, Elapsed):
+                lv[:, j, 0] = np.ceil(lv[:, j, 0] / self.sim.dt - 1e-6)
+                lv[:, j, 1] = np.floor(lv[:, j, 1] / self.sim.dt + 1e-6)
+        self._set_slots(rows, np.full(n, node.slot), np.full(n, b), lv)
+        self.slot_node[rows, node.slot] = b
+        self.node_state[rows, b] = ACTIVE
+        self.start_step[rows, b] = now
+        self._log(rows, now, b, "start")
+
+    def _keys(self, node, t, state, params):
+        try:
+            keys = node.movement.keys(t, state, params)
+        except MovementError:
+            raise
+        except Exception as e:
+            raise MovementError(f"movement '{node.path}': keys() failed: {type(e).__name__}: {e}") from e
+        extra = [d for d in keys if d not in node.movement.dofs]
+        if extra:
+            raise MovementError(f"movement '{node.path}': keys for '{extra[0]}', which is not among its DOFs "
+                                f"{list(node.movement.dofs)}")
+        return keys
+
+    def _feedback(self, now):
+        """Movements with feedback = True recompute their keys from the state at every tick."""
+        for b, node in enumerate(self.movement.nodes):
+            if not node.movement.feedback:
+                continue
+            rows = np.nonzero((self.node_state[:, b] == ACTIVE) & self.running & (self.start_step[:, b] < now))[0]
+            if not len(rows):
+                continue
+            q, qd, support, time = self.sim.rows_state(rows)
+            params = {k: v[rows] for k, v in self.node_params[b].items()}
+            t = (now - self.start_step[rows, b]) * self.sim.dt
+            keys = self._keys(node, t, MovementState(self.ch, q, qd, support, time), params)
+            self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
+
+    def _clear(self, rows, slots):
+        self._set_slots(rows, slots, np.full(len(rows), -1), np.zeros((len(rows), self._L, 2)))
+        self.slot_node[rows, slots] = -1
+
+    def _set_slots(self, rows, slots, nodes, leaf):
+        n, L = len(rows), self._L
+        full = np.zeros((n, L, 2), np.float32)
+        full[:, :leaf.shape[1]] = leaf
+        dev = self.sim.device
+        ints = np.concatenate([rows, slots, nodes]).astype(np.int32)
+        wp.launch(set_slots_kernel, dim=n, device=dev, inputs=[
+            self._sl, self.sim._st.nstep, wp.array(ints, dtype=int, device=dev),
+            wp.array(full, dtype=wp.vec2, device=dev)])
+
+    # ----------------------------------------------------------------------------- events
+
+    def _log(self, rows, step, node, kind):
+        self._log_each(rows, np.broadcast_to(step, len(rows)), np.broadcast_to(node, len(rows)), kind)
+
+    def _log_each(self, rows, steps, nodes, kind):
+        if len(rows):
+            e = np.zeros(len(rows), EVENT_DTYPE)
+            e["instance"], e["step"], e["node"] = rows, steps, nodes
+            e["time"] = e["step"] * self.sim.dt
+            e["kind"] = EVENT_KINDS.index(kind)
+            self._events.append(e)
+
+    @property
+    def events(self) -> np.ndarray:
+        """Every event, ordered by instance then step: instance, step, time (s), node (index into
+        ``movement.nodes``, -1 for the instance as a whole), kind (index into EVENT_KINDS)."""
+        if not self._events:
+            return np.zeros(0, EVENT_DTYPE)
+        e = np.concatenate(self._events)
+        return e[np.lexsort((np.arange(len(e)), e["step"], e["instance"]))]
+
+    def log(self, i: int) -> list[str]:
+        """Instance i's events as lines: "t = 0.500 s  end  wave"."""
+        e = self.events
+        out = []
+        for ev in e[e["instance"] == i]:
+            what = self.movement.nodes[ev["node"]].path if ev["node"] >= 0 else self.movement.name
+            line = f"t = {ev['time']:.3f} s  {EVENT_KINDS[ev['kind']]:6s} {what}"
+            if EVENT_KINDS[ev["kind"]] in ("fail", "broken"):
+                line += f"  ({self.failure.get(i, '')})"
+            out.append(line)
+        return out
+
+    def status_names(self) -> np.ndarray:
+        return np.array(STATUS_NAMES)[self.status]
