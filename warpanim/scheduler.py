@@ -70,11 +70,10 @@ class Scheduler:
                       for b in range(nn)]
         self._dependents = [sorted({b for a2, b, _ in c.after_end + c.after_start if a2 == a}) for a in range(nn)]
         self._due = np.full((N, nn), -1, np.int64)  # step at which a pending node may start, -1 unknown
-        first = sim.steps
         for b in range(nn):
             if not self._deps[b][0] and not self._deps[b][1]:
-                self._due[:, b] = first
-        self._pending_rows = np.arange(N)
+                self._due[:, b] = sim.steps
+        self._timers = {sim.steps: [np.arange(N)]}  # step -> rows that have a node due then
 
     # --------------------------------------------------------------------------- compiling
 
@@ -130,10 +129,8 @@ class Scheduler:
             if sim.steps >= limit or (duration is None and not self.running.any()):
                 break
             n = min(self.tick_steps, limit - sim.steps)
-            due = self._due[self.running][self.node_state[self.running] == PENDING]
-            due = due[due > sim.steps]
-            if len(due):
-                n = min(n, int(due.min()) - sim.steps)
+            if self._timers:  # end the chunk where a known start is due
+                n = min(n, min(self._timers) - sim.steps)
             sim.step(max(n, 1))
         return self
 
@@ -161,8 +158,10 @@ class Scheduler:
             self._log_each(rows[ok], step[ok], nodes[ok], "end")
             for r, s, nd, k in zip(rows[~ok], step[~ok], nodes[~ok], kind[~ok]):
                 self._fail(int(r), int(s), int(nd), "initial" if k == 3 else "intermediate")
-            self._update_due(np.unique(rows[ok]), np.unique(nodes[ok]))
-        self._start_due(now)
+            self._update_due(np.unique(rows[ok]), np.unique(nodes[ok]), now)
+        due = [r for step in sorted(k for k in self._timers if k <= now) for r in self._timers.pop(step)]
+        if due:
+            self._start_due(np.unique(np.concatenate(due)), now)
         if len(touched):
             finished = np.unique(touched)
             finished = finished[self.running[finished] & (self.node_state[finished] == ENDED).all(1)]
@@ -179,8 +178,9 @@ class Scheduler:
                            f"t = {step * self.sim.dt:.3f} s")
         self._log(np.array([i]), step, node, "fail")
 
-    def _update_due(self, rows, nodes):
-        """Recompute the due step of the nodes that depend on ``nodes``, for ``rows``."""
+    def _update_due(self, rows, nodes, now):
+        """Recompute the due step of the nodes that depend on ``nodes``, for ``rows``; rows with
+        a node due later get a timer."""
         if not len(rows):
             return
         dt = self.sim.dt
@@ -197,23 +197,30 @@ class Scheduler:
                 known &= s >= 0
                 due = np.maximum(due, s + int(round(delay / dt)))
             self._due[rows, b] = np.where(known, due, -1)
+            for step in np.unique(due[known]):
+                self._timers.setdefault(max(int(step), now), []).append(rows[known & (due == step)])
 
-    def _start_due(self, now):
-        """Start every pending node that is due now, repeating for starts that make others due."""
+    def _start_due(self, rows, now):
+        """Start every pending node of ``rows`` that is due now; starts that make others due now
+        are followed by theirs."""
         while True:
-            ready = (self.node_state == PENDING) & (self._due >= 0) & (self._due <= now) & self.running[:, None]
-            if not ready.any():
+            due = self._due[rows]
+            ready = (self.node_state[rows] == PENDING) & (due >= 0) & (due <= now) & self.running[rows, None]
+            rows = rows[ready.any(1)]
+            if not len(rows):
                 return
-            rows_any = np.nonzero(ready.any(1))[0]
-            q, qd, support, time = self.sim.rows_state(rows_any)
-            where = {int(r): j for j, r in enumerate(rows_any)}
-            started_nodes = []
+            ready = ready[ready.any(1)]
+            q, qd, support, time = self.sim.rows_state(rows)
+            started = []
             for b in np.nonzero(ready.any(0))[0]:
-                rows = np.nonzero(ready[:, b])[0]
-                sel = np.array([where[int(r)] for r in rows]) if len(rows) != len(rows_any) else np.arange(len(rows))
-                self._start(int(b), rows, q[sel], qd[sel], support[sel], time[sel], now)
-                started_nodes.append(int(b))
-            self._update_due(rows_any, started_nodes)
+                sel = np.nonzero(ready[:, b])[0]
+                self._start(int(b), rows[sel], q[sel], qd[sel], support[sel], time[sel], now)
+                started.append(int(b))
+            self._update_due(rows, started, now)
+            now_due = self._timers.pop(now, [])
+            if not now_due:
+                return
+            rows = np.unique(np.concatenate(now_due))
 
     def _start(self, b, rows, q, qd, support, time, now):
         node = self.movement.nodes[b]
