@@ -158,7 +158,7 @@ def test_intermediate_condition_stops_the_instance_where_it_fails(arm, device):
     frozen = sim.q.copy()
     sim.step(50)
     np.testing.assert_array_equal(sim.q, frozen)  # stopped where it failed
-    assert "intermediate condition 'shoulder' within 0.3 of 0 failed at t = " in sched.failure[0]
+    assert "intermediate condition 'shoulder' within 0.3 of 0 failed at t = " in sched.why(0)
     assert any("fail" in line for line in sched.log(0))
 
 
@@ -169,7 +169,7 @@ def test_initial_condition_is_checked_at_the_start(arm, device):
     sim.set_state(q, np.zeros((2, arm.nv)))
     sched = wa.Scheduler(sim, Swing(initial=wa.Coordinate("shoulder", near=1.0, within=0.1))).run()
     assert list(sched.status) == [FAILED, DONE]
-    assert _end_step(sched, 0, kind="fail") == 0 and "initial condition" in sched.failure[0]
+    assert _end_step(sched, 0, kind="fail") == 0 and "initial condition" in sched.why(0)
     assert abs(sim.q[0, 0]) < 1e-6  # it never moved
 
 
@@ -287,6 +287,16 @@ def test_failure_of_one_instance_leaves_the_others_untouched(arm, device):
     np.testing.assert_array_equal(runs[0][0][[0, 2, 3]], runs[1][0][[0, 2, 3]])
 
 
+def test_a_broken_instance_is_reported_and_the_others_finish(arm, device):
+    sim = _sim(arm, 3, device)
+    qd = np.zeros((3, arm.nv))
+    qd[1, 0] = np.nan
+    sim.set_state(sim.q, qd)
+    sched = wa.Scheduler(sim, Swing()).run()
+    assert list(sched.status) == [DONE, wa.scheduler.BROKEN, DONE]
+    assert "non-finite or runaway state" in sched.why(1) and sched.why(0) == ""
+
+
 def test_scheduler_is_deterministic(arm, device):
     def run():
         sim = _sim(arm, 8, device)
@@ -337,3 +347,108 @@ def test_batch_of_1024_variants_matches_one_at_a_time(arm, device):
         np.testing.assert_array_equal(one.q[0], sim.q[i])
         e, eb = s.events, batch.events
         np.testing.assert_array_equal(e["step"], eb[eb["instance"] == i]["step"])
+
+
+# ---------------------------------------------------------------------------------- TOML
+
+SWING_TOML = """name = "swing"
+doc = "The shoulder out to an angle and the elbow bent by an offset."
+duration = "time"
+
+[params.angle]
+type = "float"
+domain = [-2.0, 2.0]
+default = 1.0
+unit = "rad"
+
+[params.time]
+type = "float"
+domain = [0.1, 5.0]
+default = 0.5
+unit = "s"
+
+[[keys]]
+dof = "shoulder"
+times = ["time / 2", "time"]
+values = ["angle / 2", "angle"]
+
+[[keys]]
+dof = "elbow"
+times = ["time"]
+offsets = [0.3]
+
+[conditions]
+final = { all = [{ elapsed = [1.0, inf], relative = true }, { coordinate = "shoulder", near = "angle", within = 0.05 }] }
+"""
+
+
+def test_toml_movement_keys_offsets_and_conditions(arm, device, tmp_path):
+    path = tmp_path / "swing.toml"
+    path.write_text(SWING_TOML)
+    m = wa.load_movement(path)
+    assert m.name == "swing" and m.dofs == ("shoulder", "elbow") and m.param_dict["angle"].unit == "rad"
+    sim = _sim(arm, 2, device)
+    q = sim.q.copy()
+    q[:, 1] = [0.0, 0.4]
+    sim.set_state(q, np.zeros((2, arm.nv)))
+    sched = wa.Scheduler(sim, m, params={"angle": [0.5, -0.8], "time": 0.4}).run()
+    assert list(sched.status) == [DONE, DONE]
+    assert _end_step(sched, 0) >= 400 and _end_step(sched, 1) >= 400
+    np.testing.assert_allclose(sim.q[:, 0], [0.5, -0.8], atol=0.05)
+    np.testing.assert_allclose(sim.q[:, 1], [0.3, 0.7], atol=0.02)  # offsets from where each elbow began
+
+
+def test_toml_compound_with_tracks_sync_and_merge(arm, device, tmp_path):
+    (tmp_path / "swing.toml").write_text(SWING_TOML.replace('[[keys]]\ndof = "elbow"\ntimes = ["time"]\n'
+                                                            'offsets = [0.3]\n', ""))
+    (tmp_path / "bend.toml").write_text('duration = 0.3\n[[keys]]\ndof = "elbow"\ntimes = [0.3]\nvalues = [1.0]\n')
+    (tmp_path / "greet.toml").write_text("""name = "greet"
+[[track]]
+parts = ["swing", { movement = "swing", label = "back", params = { angle = 0.0 }, gap = 0.1 }]
+[[track]]
+parts = ["bend"]
+[[sync]]
+kind = "start-start"
+a = "swing"
+b = "bend"
+delay = 0.2
+[merge]
+time = ["swing.time", "back.time"]
+""")
+    g = wa.load_movement(tmp_path / "greet.toml")
+    assert set(g.param_dict) == {"swing.angle", "time"}
+    sched = wa.Scheduler(_sim(arm, 1, device), g, params={"time": 0.3}).run()
+    assert [_end_step(sched, node=k, kind="start") for k in range(3)] == [0, 400, 200]
+    assert sched.status[0] == DONE
+
+
+@pytest.mark.parametrize("text, match", [
+    ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\nspeed = 2\n', r":5: keys\[0\]: unknown key 'speed'"),
+    ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = ["angel"]\n', r":4: keys\[0\]: unknown name 'angel'"),
+    ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = ["__import__(1)"]\n', r"keys\[0\]: .*is not allowed"),
+    ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\n', "give exactly one of values"),
+    ('[params.x]\ntype = "float"\ndomain = [0, 1]\ndefault = 3\n[[keys]]\ndof = "shoulder"\ntimes = [1]\nvalues = [0]\n',
+     r":1: parameter 'x' .*the default 3 is outside the domain"),
+    ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n[conditions]\nfinal = { support = "x", near = 1 }\n',
+     r"conditions.final: unknown key 'near' in a support condition"),
+    ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n[conditions]\nlast = { elapsed = [0, 1] }\n',
+     r":6: \[conditions\]: unknown key 'last'"),
+    ('name = "x"\n', "needs \\[\\[keys\\]\\]"),
+    ('[[keys]\n', "not valid TOML"),
+])
+def test_toml_errors_name_file_line_and_fix(tmp_path, text, match):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(wa.MovementError, match=match) as e:
+        wa.load_movement(p)
+    assert str(p) in str(e.value)
+
+
+def test_toml_errors_found_when_run(arm, device, tmp_path):
+    p = tmp_path / "m.toml"
+    p.write_text('[[keys]]\ndof = "wrist"\ntimes = [0.5]\nvalues = [1.0]\n')
+    with pytest.raises(wa.MovementError, match=f"{p}: movement 'm': character 'arm' has no DOF 'wrist'"):
+        wa.Scheduler(_sim(arm, 1, device), wa.load_movement(p))
+    p.write_text('[params.t]\ndomain = [-1, 1]\ndefault = 0.5\n[[keys]]\ndof = "shoulder"\ntimes = ["t"]\nvalues = [1]\n')
+    with pytest.raises(wa.MovementError, match=r"times must be > 0 and increasing.*instance row 0"):
+        wa.Scheduler(_sim(arm, 1, device), wa.load_movement(p), params={"t": -0.5}).run()

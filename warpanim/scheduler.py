@@ -4,7 +4,7 @@
     sched.run()                      # until every instance is done or stopped (or ``duration`` s)
     sched.status                     # [N] RUNNING, DONE, FAILED (a condition), BROKEN (non-finite state)
     sched.events                     # structured array: instance, step, time, node, kind
-    sched.log(i)                     # instance i's events as readable lines
+    sched.log(i), sched.why(i)       # instance i's events as readable lines; why it stopped
 
 Conditions are evaluated on the device every step and latched with the step at which they
 held (kernels/conditions.py). Between chunks of steps the scheduler reads the latches once
@@ -63,8 +63,9 @@ class Scheduler:
         self.start_step = np.full((N, nn), -1, np.int64)
         self.end_step = np.full((N, nn), -1, np.int64)
         self.status = np.zeros(N, np.int8)
-        self.failure = {}  # instance -> why it stopped
         self.slot_node = np.full((N, c.ntracks), -1, np.int32)
+        self._fail_initial = np.zeros(N, bool)
+        self._writes = []  # slot writes of the current tick
         self._events = []
         self._deps = [([(a, g) for a, b2, g in c.after_end if b2 == b], [(a, d) for a, b2, d in c.after_start if b2 == b])
                       for b in range(nn)]
@@ -144,8 +145,6 @@ class Scheduler:
         if len(broken):
             self.status[broken] = BROKEN
             self._log(broken, now, -1, "broken")
-            for i in broken:
-                self.failure[int(i)] = f"non-finite or runaway state at t = {now * sim.dt:.3f} s (frozen)"
         rows, slots = np.nonzero(latch)
         touched = rows
         if len(rows):
@@ -156,8 +155,10 @@ class Scheduler:
             self.node_state[rows[ok], nodes[ok]] = ENDED
             self.end_step[rows[ok], nodes[ok]] = step[ok]
             self._log_each(rows[ok], step[ok], nodes[ok], "end")
-            for r, s, nd, k in zip(rows[~ok], step[~ok], nodes[~ok], kind[~ok]):
-                self._fail(int(r), int(s), int(nd), "initial" if k == 3 else "intermediate")
+            bad = rows[~ok]
+            self.status[bad] = FAILED
+            self._log_each(bad, step[~ok], nodes[~ok], "fail")
+            self._fail_initial[bad] = kind[~ok] == 3
             self._update_due(np.unique(rows[ok]), np.unique(nodes[ok]), now)
         due = [r for step in sorted(k for k in self._timers if k <= now) for r in self._timers.pop(step)]
         if due:
@@ -169,14 +170,7 @@ class Scheduler:
                 self.status[finished] = DONE
                 self._log(finished, now, -1, "done")
         self._feedback(now)
-
-    def _fail(self, i, step, node, role):
-        m = self.movement.nodes[node].movement
-        cond = m.initial if role == "initial" else m.intermediate
-        self.status[i] = FAILED
-        self.failure[i] = (f"movement '{self.movement.nodes[node].path}': {role} condition {cond} failed at "
-                           f"t = {step * self.sim.dt:.3f} s")
-        self._log(np.array([i]), step, node, "fail")
+        self._flush_slots()
 
     def _update_due(self, rows, nodes, now):
         """Recompute the due step of the nodes that depend on ``nodes``, for ``rows``; rows with
@@ -272,14 +266,24 @@ class Scheduler:
         self.slot_node[rows, slots] = -1
 
     def _set_slots(self, rows, slots, nodes, leaf):
-        n, L = len(rows), self._L
-        full = np.zeros((n, L, 2), np.float32)
+        """Queue slot writes; ``_flush_slots`` sends a tick's writes in one launch."""
+        full = np.zeros((len(rows), self._L, 2), np.float32)
         full[:, :leaf.shape[1]] = leaf
+        self._writes.append((rows, slots, nodes, full))
+
+    def _flush_slots(self):
+        if not self._writes:
+            return
+        rows, slots, nodes, leaf = (np.concatenate(a) for a in zip(*self._writes))
+        self._writes = []
+        key = (rows * self.movement.ntracks + slots)[::-1]  # the last write to a slot wins
+        _, last = np.unique(key, return_index=True)
+        keep = len(rows) - 1 - last
         dev = self.sim.device
-        ints = np.concatenate([rows, slots, nodes]).astype(np.int32)
-        wp.launch(set_slots_kernel, dim=n, device=dev, inputs=[
+        ints = np.concatenate([rows[keep], slots[keep], nodes[keep]]).astype(np.int32)
+        wp.launch(set_slots_kernel, dim=len(keep), device=dev, inputs=[
             self._sl, self.sim._st.nstep, wp.array(ints, dtype=int, device=dev),
-            wp.array(full, dtype=wp.vec2, device=dev)])
+            wp.array(leaf[keep], dtype=wp.vec2, device=dev)])
 
     # ----------------------------------------------------------------------------- events
 
@@ -311,9 +315,24 @@ class Scheduler:
             what = self.movement.nodes[ev["node"]].path if ev["node"] >= 0 else self.movement.name
             line = f"t = {ev['time']:.3f} s  {EVENT_KINDS[ev['kind']]:6s} {what}"
             if EVENT_KINDS[ev["kind"]] in ("fail", "broken"):
-                line += f"  ({self.failure.get(i, '')})"
+                line += f"  ({self.why(i)})"
             out.append(line)
         return out
+
+    def why(self, i: int) -> str:
+        """Why instance i stopped ("" while it runs or once it is done)."""
+        e = self.events
+        e = e[(e["instance"] == i) & np.isin(e["kind"], [EVENT_KINDS.index("fail"), EVENT_KINDS.index("broken")])]
+        if not len(e):
+            return ""
+        t = e["time"][0]
+        if EVENT_KINDS[e["kind"][0]] == "broken":
+            return f"non-finite or runaway state at t = {t:.3f} s (frozen)"
+        node = self.movement.nodes[e["node"][0]]
+        role = "initial" if self._fail_initial[i] else "intermediate"
+        cond = node.movement.initial if role == "initial" else node.movement.intermediate
+        return f"movement '{node.path}': {role} condition {cond} failed at t = {t:.3f} s"
+
 
     def status_names(self) -> np.ndarray:
         return np.array(STATUS_NAMES)[self.status]
