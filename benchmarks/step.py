@@ -26,8 +26,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report, timeit  # noqa: E402
 
 
-def bench_warpanim(ch, n, dev, steps, dt=1e-3):
-    sim = wa.Simulation(ch, n, dt=dt, device=dev)
+def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None):
+    sim = wa.Simulation(ch, n, dt=dt, device=dev, block_dim=block_dim)
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
     t = timeit(lambda: sim.step(steps), sync) / steps
     failed = int((sim.status != 0).sum())
@@ -73,12 +73,14 @@ def main(argv=None):
     p.add_argument("--sizes", default=None)
     p.add_argument("--steps", type=int, default=100, help="steps per captured chunk")
     p.add_argument("--no-results", action="store_true")
+    p.add_argument("--only-ours", action="store_true", help="only warpanim's humanoid (beside its peers)")
+    p.add_argument("--block-dims", default=None, help="also time warpanim's step at these CUDA block sizes")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
     cuda = wp.get_device(dev).is_cuda
     sizes = [int(s) for s in (args.sizes or ("1,64,1024,8192,65536" if cuda else "1,16,256")).split(",")]
     models = [("warpanim humanoid", "humanoid")]
-    if mjwarp_humanoid():
+    if mjwarp_humanoid() and not args.only_ours:
         models.append(("MuJoCo Warp humanoid", str(mjwarp_humanoid())))
     lines = ["| model | N | warpanim ns / char-step | warpanim char-s / s | failed | MuJoCo Warp ns / char-step "
              "| MuJoCo Warp char-s / s | warpanim / MuJoCo Warp (char-s / s) | MuJoCo CPU char-s / s (1 thread) |",
@@ -97,6 +99,16 @@ def main(argv=None):
                    + f" | {cpu_dt / cpu_t:,.0f} |")
             lines.append(row)
             print(row, flush=True)
+    if cuda and args.block_dims:
+        ch = wa.load_character("humanoid")
+        dims = [int(b) for b in args.block_dims.split(",")]
+        lines += ["", "warpanim humanoid, ns / char-step by threads per block (auto: "
+                  "`warpanim.simulation.block_dim_for`):", "",
+                  "| N | auto | " + " | ".join(str(b) for b in dims) + " |", "|" + "---|" * (len(dims) + 2)]
+        for n in sizes:
+            t = [bench_warpanim(ch, n, dev, args.steps, block_dim=b)[0] / n * 1e9 for b in [None] + dims]
+            lines.append(f"| {n} | {wa.simulation.block_dim_for(n, dev)}: " + " | ".join(f"{x:,.1f}" for x in t) + " |")
+            print(lines[-1], flush=True)
     name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
     report("step", name, "step.py", argv,
            "warpanim at dt = 1 ms, MuJoCo Warp and MuJoCo at each model's timestep; chunks of "

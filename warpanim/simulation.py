@@ -69,7 +69,7 @@ class Simulation:
 
     def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
                  preview: float = 0.08, fps: float | None = None, contact: ContactParams | None = None,
-                 max_keys: int = 16):
+                 max_keys: int = 16, block_dim: int | None = None):
         if not isinstance(ch, Character):
             raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
         if int(num_instances) < 1:
@@ -79,6 +79,7 @@ class Simulation:
         self.ch, self.n, self.dt, self.preview = ch, int(num_instances), float(dt), float(preview)
         self.device = resolve_device(device)
         self.max_keys = int(max_keys)
+        self.block_dim = block_dim_for(self.n, self.device) if block_dim is None else int(block_dim)
         self.frame_every = None if fps is None else max(1, int(round(1.0 / (fps * dt))))
         self._frames, self._frame_steps = [], []
         self._graphs = {}
@@ -250,9 +251,10 @@ class Simulation:
         slot_of = {local: f for f, (_, local) in enumerate(slots)}
 
         def launch(slot, record=False):
-            return wp.launch(step_kernel, dim=self.n, device=self.device, record_cmd=record, inputs=[
-                self._m, self._mu, self._c, self._st, self._d, self._pr, self._sl, self.dt, self.preview,
-                self._frame_buf, slot])
+            return wp.launch(step_kernel, dim=self.n, device=self.device, record_cmd=record, block_dim=self.block_dim,
+                             inputs=[
+                                 self._m, self._mu, self._c, self._st, self._d, self._pr, self._sl, self.dt,
+                                 self.preview, self._frame_buf, slot])
 
         if wp.get_device(self.device).is_cuda:
             if key not in self._graphs:
@@ -309,3 +311,15 @@ def empty_plan(n: int, device) -> tuple[Programs, Slots]:
     sl.start, sl.fresh, sl.latch = z((n, 1)), z((n, 1)), z((n, 1))
     sl.leaf = z((n, 1, 1), wp.vec2)
     return pr, sl
+
+
+def block_dim_for(n: int, device) -> int:
+    """Threads per CUDA block for n instances, one thread each: 256 (Warp's default) unless
+    that leaves SMs idle; then smaller blocks, down to one warp, so that every SM gets work."""
+    d = wp.get_device(device)
+    if not d.is_cuda:
+        return 256
+    block = 256
+    while block > 32 and n / block < 2 * d.sm_count:
+        block //= 2
+    return block
