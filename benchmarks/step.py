@@ -102,12 +102,11 @@ def main(argv=None):
     if cuda and args.block_dims:
         ch = wa.load_character("humanoid")
         dims = [int(b) for b in args.block_dims.split(",")]
-        lines += ["", "warpanim humanoid, ns / char-step by threads per block (auto: "
-                  "`warpanim.simulation.block_dim_for`):", "",
-                  "| N | auto | " + " | ".join(str(b) for b in dims) + " |", "|" + "---|" * (len(dims) + 2)]
+        lines += ["", "warpanim humanoid, ns / char-step by CUDA threads per block:", "",
+                  "| N | " + " | ".join(str(b) for b in dims) + " |", "|" + "---|" * (len(dims) + 1)]
         for n in sizes:
-            t = [bench_warpanim(ch, n, dev, args.steps, block_dim=b)[0] / n * 1e9 for b in [None] + dims]
-            lines.append(f"| {n} | {wa.simulation.block_dim_for(n, dev)}: " + " | ".join(f"{x:,.1f}" for x in t) + " |")
+            t = [bench_warpanim(ch, n, dev, args.steps, block_dim=b)[0] / n * 1e9 for b in dims]
+            lines.append(f"| {n} | " + " | ".join(f"{x:,.1f}" for x in t) + " |")
             print(lines[-1], flush=True)
     name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
     report("step", name, "step.py", argv,

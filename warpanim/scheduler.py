@@ -39,12 +39,12 @@ EVENT_DTYPE = np.dtype([("instance", np.int32), ("step", np.int64), ("time", np.
                         ("kind", np.int8)])
 PENDING, ACTIVE, ENDED = 0, 1, 2
 SMALL_BATCH = 256  # instances up to which the default tick is every step
-LARGE_TICK = 0.01  # s: the default tick of larger batches
+LARGE_TICK = 0.02  # s: the default tick of larger batches (benchmarks/scheduler.py: host share < 10 % at 8192)
 
 
 class Scheduler:
     """See the module docstring. tick: s of simulated time between scheduler ticks (None:
-    every step for up to 256 instances, else 10 ms)."""
+    every step for up to 256 instances, else 20 ms)."""
 
     def __init__(self, sim, movement, params: dict | None = None, tick: float | None = None):
         self.sim, self.ch = sim, sim.ch

@@ -64,7 +64,8 @@ class Simulation:
     the rest pose of variant i % V, at rest.
 
     preview: the re-interpolation horizon H (s). fps: output frames per second (None: none).
-    max_keys: the most keys a DOF's ideal trajectory holds at once.
+    max_keys: the most keys a DOF's ideal trajectory holds at once. block_dim: CUDA threads
+    per block of the step (one thread per instance).
     """
 
     def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
@@ -79,7 +80,7 @@ class Simulation:
         self.ch, self.n, self.dt, self.preview = ch, int(num_instances), float(dt), float(preview)
         self.device = resolve_device(device)
         self.max_keys = int(max_keys)
-        self.block_dim = block_dim_for(self.n, self.device) if block_dim is None else int(block_dim)
+        self.block_dim = 256 if block_dim is None else int(block_dim)  # CUDA threads per block (Warp's default)
         self.frame_every = None if fps is None else max(1, int(round(1.0 / (fps * dt))))
         self._frames, self._frame_steps = [], []
         self._graphs = {}
@@ -312,14 +313,3 @@ def empty_plan(n: int, device) -> tuple[Programs, Slots]:
     sl.leaf = z((n, 1, 1), wp.vec2)
     return pr, sl
 
-
-def block_dim_for(n: int, device) -> int:
-    """Threads per CUDA block for n instances, one thread each: 256 (Warp's default) unless
-    that leaves SMs idle; then smaller blocks, down to one warp, so that every SM gets work."""
-    d = wp.get_device(device)
-    if not d.is_cuda:
-        return 256
-    block = 256
-    while block > 32 and n / block < 2 * d.sm_count:
-        block //= 2
-    return block
