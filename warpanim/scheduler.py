@@ -80,7 +80,7 @@ class Scheduler:
 
     def _compile(self):
         ch, sim, c = self.ch, self.sim, self.movement
-        groups, ops, node_prog, self._leaves, self._roles = [], [], [], [], []
+        groups, ops, node_prog, self._leaves = [], [], [], []
         for node in c.nodes:
             m, rng, leaves = node.movement, [], []
             for cond in (m.initial, m.intermediate, m.final_condition):
