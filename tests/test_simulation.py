@@ -298,15 +298,30 @@ def test_same_inputs_give_bitwise_identical_results(humanoid, device):
 def test_frames_are_recorded_at_fps(arm, device):
     sim = wa.Simulation(arm, 2, dt=1e-3, device=device, fps=100)
     sim.set_keys("shoulder", [0.2], np.array([[1.0], [0.5]]))
+    at_0 = sim.q.copy()
     sim.step(25)
     sim.step(25)
     at_50 = sim.q.copy()
     sim.step(5)
     times, q = sim.frames()
-    np.testing.assert_allclose(times, np.arange(1, 6) * 0.01)
-    assert q.shape == (5, 2, 1)
+    np.testing.assert_allclose(times, np.arange(0, 6) * 0.01)
+    assert q.shape == (6, 2, 1)
+    np.testing.assert_array_equal(q[0], at_0)  # frame 0: before the first step
     np.testing.assert_array_equal(q[-1], at_50)  # step 50 is a frame; the last 5 steps are not
     assert sim.time == pytest.approx(0.055)
+
+
+def test_frames_at_an_fps_that_does_not_divide_the_step(arm, device):
+    sim = wa.Simulation(arm, 1, dt=1e-3, device=device, fps=30)
+    sim.set_keys("shoulder", [0.5], np.array([[1.0]]))
+    log = {}
+    for s in range(1, 301):
+        sim.step(1)
+        log[s] = sim.q.copy()
+    times, q = sim.frames()
+    np.testing.assert_allclose(times, np.arange(10) / 30)  # exact frame times, 30 fps
+    for k in range(1, 10):  # each frame is the state at the step nearest k / 30 s
+        np.testing.assert_array_equal(q[k], log[int(round(k / 30 / 1e-3))])
 
 
 def test_simulation_errors(humanoid, arm, device):

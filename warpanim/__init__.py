@@ -15,11 +15,25 @@ from .conditions import All, Any, Condition, ConditionError, Coordinate, Elapsed
 from .movement import ElementaryMovement, MovementError, MovementState
 from .movement_file import load_movement
 from .params import Param, ParamError
+from .result import Result
 from .scheduler import Scheduler
 from .simulation import ContactParams, Simulation
 
+
+def export_bvh(result, path, instance: int = 0):
+    """Write one instance of a result as BVH (warpanim/export_bvh.py)."""
+    from .bvh import export_bvh as export
+    return export(result, path, instance)
+
+
+def export_usd(results, path, contact=None):
+    """Write results as a UsdSkel stage (warpanim/export_usd.py); usd-core is imported on use."""
+    from .usd import export_usd as export
+    return export(results, path, contact)
+
+
 __all__ = ["All", "Any", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
            "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not",
-           "Param", "ParamError", "Part", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support",
-           "dynamics", "load_character", "load_movement"]
+           "Param", "ParamError", "Part", "Result", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support",
+           "dynamics", "export_bvh", "export_usd", "load_character", "load_movement"]
 __version__ = "0.1.0"

@@ -247,6 +247,7 @@ class Character:
     support_pos: np.ndarray             # [V, nsp, 3] in the body frame, m
     support_radius: np.ndarray          # [V, nsp] m
     support_groups: dict = dataclasses.field(default_factory=dict)  # name -> bodies / point patterns
+    body_scale: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(1))  # [V] uniform scale per variant
     _device_models: dict = dataclasses.field(default_factory=dict, repr=False)
 
     @property
@@ -262,6 +263,14 @@ class Character:
     def free_root(self) -> bool:
         """Whether the first tree has a floating base (a free joint)."""
         return bool(len(self.jnt_type) and self.jnt_type[0] == FREE)
+
+    def variant(self, v: int) -> "Character":
+        """Variant v alone, as a character of one variant."""
+        per_variant = ("body_pos", "body_ipos", "body_mass", "body_inertia", "jnt_pos", "strength_pos",
+                       "strength_neg", "support_pos", "support_radius", "body_scale")
+        v = int(v) % self.num_variants
+        return dataclasses.replace(self, _device_models={},
+                                   **{k: _frozen(getattr(self, k)[v:v + 1]) for k in per_variant})
 
     def support_group(self, name: str) -> np.ndarray:
         """Indices of the support points a group names: a group of ``<model>.groups.toml``
@@ -334,6 +343,7 @@ class Character:
             strength_neg=_frozen(base(self.strength_neg) * ss[:, None]),
             support_pos=_frozen(base(self.support_pos) * s[:, None, None]),
             support_radius=_frozen(base(self.support_radius) * s[:, None]),
+            body_scale=_frozen(base(self.body_scale) * s),
             _device_models={},
         )
 

@@ -81,7 +81,9 @@ class Simulation:
         self.device = resolve_device(device)
         self.max_keys = int(max_keys)
         self.block_dim = 256 if block_dim is None else int(block_dim)  # CUDA threads per block (Warp's default)
-        self.frame_every = None if fps is None else max(1, int(round(1.0 / (fps * dt))))
+        if fps is not None and not 0 < fps <= 1.0 / dt:
+            raise ValueError(f"fps must be in (0, 1/dt = {1.0 / dt:g}], got {fps}")
+        self.fps = None if fps is None else float(fps)
         self._frames, self._frame_steps = [], []
         self._graphs = {}
         self.steps = 0
@@ -240,12 +242,17 @@ class Simulation:
         n = int(n)
         if n < 1:
             return
-        slots = []
-        if self.frame_every:
-            slots = [(s, (s - self.steps - 1)) for s in range(self.steps + 1, self.steps + n + 1)
-                     if s % self.frame_every == 0]
+        if self.fps and self.steps == 0 and not self._frames:  # frame 0: the state before the first step
+            self._frames.append(wp.clone(self._st.q).reshape((1, self.n, self.ch.nq)))
+            self._frame_steps.append(0)
+        slots = []  # (frame index, step within this chunk) of the frames this chunk ends on
+        if self.fps:
+            for s in range(self.steps + 1, self.steps + n + 1):
+                k = int(round(s * self.fps * self.dt))
+                if int(round(k / (self.fps * self.dt))) == s:
+                    slots.append((k, s - self.steps - 1))
         nframes = len(slots)
-        key = (n, self.steps % self.frame_every if self.frame_every else 0)
+        key = (n, tuple(local for _, local in slots))
         if nframes and (self._frame_buf.shape[0] < nframes or self._frame_buf.shape[1] != self.n):
             self._frame_buf = wp.zeros((nframes, self.n, self.ch.nq), dtype=float, device=self.device)
             self._graphs.clear()
@@ -273,14 +280,15 @@ class Simulation:
                 cmd.launch()
         if nframes:
             self._frames.append(wp.clone(self._frame_buf[:nframes]))
-            self._frame_steps += [s for s, _ in slots]
+            self._frame_steps += [k for k, _ in slots]
         self.steps += n
 
     def frames(self) -> tuple[np.ndarray, np.ndarray]:
-        """Recorded output frames: times [F] (s) and q [F, N, nq]."""
+        """Recorded output frames: times [F] (s, k / fps) and q [F, N, nq]. Frame k holds the
+        state at the step nearest to k / fps (within dt / 2); frame 0 the state before the first step."""
         if not self._frames:
             return np.zeros(0), np.zeros((0, self.n, self.ch.nq), np.float32)
-        return np.array(self._frame_steps) * self.dt, np.concatenate([f.numpy() for f in self._frames])
+        return np.array(self._frame_steps) / self.fps, np.concatenate([f.numpy() for f in self._frames])
 
     # ---------------------------------------------------------------------------- read-outs
 
