@@ -16,6 +16,8 @@ from .movement import ElementaryMovement, MovementError, MovementState
 from .movement_file import load_movement
 from .params import Param, ParamError
 from .result import Result
+from .run import run
+from .scene import Scene, SceneError, load_scene
 from .scheduler import Scheduler
 from .simulation import ContactParams, Simulation
 
@@ -34,6 +36,6 @@ def export_usd(results, path, contact=None):
 
 __all__ = ["All", "Any", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
            "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not",
-           "Param", "ParamError", "Part", "Result", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support",
-           "dynamics", "export_bvh", "export_usd", "load_character", "load_movement"]
+           "Param", "ParamError", "Part", "Result", "Scene", "SceneError", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support",
+           "dynamics", "export_bvh", "export_usd", "load_character", "load_movement", "load_scene", "run"]
 __version__ = "0.1.0"

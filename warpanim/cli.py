@@ -1,31 +1,159 @@
-"""The ``warpanim`` command."""
+"""The ``warpanim`` command: demo, run, validate, motions, export, check."""
 
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
+
+HERE = pathlib.Path(__file__).parent
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="warpanim", description="Physics-based character animation at crowd "
-                                "scale: keyframes, muscles and articulated dynamics on the GPU (NVIDIA Warp).")
+                                "scale: keyframes, muscles and articulated dynamics on the GPU (NVIDIA Warp).",
+                                epilog="Scene files: docs/scenes.md. Movement files: warpanim/movement_file.py.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    demo = sub.add_parser("demo", help="simulate a batch of built-in humanoids and check the physics",
-                          description="Simulate passive humanoids tumbling in free fall on the device and "
-                          "check centre-of-mass motion and angular momentum against MuJoCo.")
-    demo.add_argument("--instances", type=int, default=1024, help="number of humanoids (default 1024)")
-    demo.add_argument("--duration", type=float, default=0.5, help="simulated time, s (default 0.5)")
-    demo.add_argument("--dt", type=float, default=1e-3, help="time step, s (default 0.001)")
+    demo = sub.add_parser("demo", help="run the default scene; write out/demo.usda and out/demo.mp4",
+                          description="Simulate the default scene (a crowd of humanoids raising their arms, "
+                          "some pushed) and write out/demo.usda (UsdSkel) and out/demo.mp4 in the current folder.")
     demo.add_argument("--device", default=None, help="cpu or cuda:0 (default: CUDA if available, else CPU)")
-    demo.add_argument("--seed", type=int, default=0, help="seed of the random initial states")
+    demo.add_argument("--no-video", action="store_true", help="skip the preview video")
+    run = sub.add_parser("run", help="simulate a scene file and write its outputs",
+                         description="Simulate a scene (see docs/scenes.md) and write the outputs it names: a "
+                         "UsdSkel stage, raw trajectories (NPZ), BVH, a preview video. An invalid scene is refused "
+                         "before any work. Exit status: 0 all instances fine, 1 some failed, 2 invalid scene.")
+    run.add_argument("scene", help="scene file (TOML)")
+    run.add_argument("--device", default=None, help="cpu or cuda:0 (default: CUDA if available, else CPU)")
+    run.add_argument("--out", default=None, help="write the USD stage here instead (.usd, .usda or .usdc)")
+    run.add_argument("--video", default=None, help="also render a preview video here (.mp4)")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    val = sub.add_parser("validate", help="check a scene file; list every problem; exit 2 if any",
+                         description="Check a scene file: every problem with its file, line, key, what is wrong "
+                         "and what is allowed. Exit status 0 if the scene is valid, 2 if not.")
+    val.add_argument("scene", help="scene file (TOML)")
+    mot = sub.add_parser("motions", help="the motion library: list, or show one movement",
+                         description="List the movements of the motion library (warpanim/motions), or show one: "
+                         "its parameters (type, domain, default, unit), DOFs, conditions and nominal duration.")
+    mot.add_argument("action", choices=["list", "show"])
+    mot.add_argument("name", nargs="?", help="movement name (for show)")
+    exp = sub.add_parser("export", help="re-export a saved result (NPZ) as USD or BVH",
+                         description="Re-export trajectories saved by a run (output.npz) as a UsdSkel stage or "
+                         "one instance as BVH, without simulating again.")
+    exp.add_argument("result", help="the .npz a run wrote")
+    exp.add_argument("--usd", default=None, help="stage to write (.usd, .usda, .usdc)")
+    exp.add_argument("--bvh", default=None, help="BVH to write")
+    exp.add_argument("--instance", type=int, default=0, help="instance for --bvh (default 0)")
+    chk = sub.add_parser("check", help="check the dynamics: passive humanoids in free fall against physics",
+                         description="Simulate passive humanoids tumbling in free fall on the device and check "
+                         "centre-of-mass motion and angular momentum against MuJoCo.")
+    chk.add_argument("--instances", type=int, default=1024, help="number of humanoids (default 1024)")
+    chk.add_argument("--duration", type=float, default=0.5, help="simulated time, s (default 0.5)")
+    chk.add_argument("--dt", type=float, default=1e-3, help="time step, s (default 0.001)")
+    chk.add_argument("--device", default=None, help="cpu or cuda:0 (default: CUDA if available, else CPU)")
+    chk.add_argument("--seed", type=int, default=0, help="seed of the random initial states")
     args = p.parse_args(argv)
-    if args.command == "demo":
-        if args.instances < 1 or args.duration <= 0 or args.dt <= 0:
-            p.error("--instances must be >= 1, --duration and --dt > 0")
-        from .demo import run_demo
-        s = run_demo(args.instances, args.duration, args.dt, args.device, args.seed)
-        return 0 if s["non_finite"] == 0 else 1
-    return 2
+    if args.command in ("run", "validate", "demo"):
+        return _scene_command(args)
+    if args.command == "motions":
+        return _motions(args, p)
+    if args.command == "export":
+        return _export(args)
+    if args.instances < 1 or args.duration <= 0 or args.dt <= 0:
+        p.error("--instances must be >= 1, --duration and --dt > 0")
+    from .demo import run_demo
+    s = run_demo(args.instances, args.duration, args.dt, args.device, args.seed)
+    return 0 if s["non_finite"] == 0 else 1
+
+
+def _scene_command(args) -> int:
+    from .scene import SceneError, load_scene
+    path = HERE / "scenes" / "demo.toml" if args.command == "demo" else args.scene
+    try:
+        scene = load_scene(path)
+    except SceneError as e:
+        print("\n".join(e.problems), file=sys.stderr)
+        print(f"{len(e.problems)} problem{'s' if len(e.problems) != 1 else ''} in {path}", file=sys.stderr)
+        return 2
+    if args.command == "validate":
+        print(f"{path}: valid ({sum(g.count for g in scene.groups)} characters, {scene.duration:g} s)")
+        return 0
+    video = None
+    if args.command == "demo":  # into ./out, not beside the installed scene
+        scene.outputs = {"usd": pathlib.Path("out/demo.usda").resolve()}
+        video = None if args.no_video else pathlib.Path("out/demo.mp4").resolve()
+    else:
+        for flag, ends in (("out", (".usd", ".usda", ".usdc")), ("video", (".mp4",))):
+            v = getattr(args, flag)
+            if v and not v.endswith(ends):
+                print(f"--{flag} {v}: the file name must end in {' or '.join(ends)}", file=sys.stderr)
+                return 2
+        if args.out:
+            scene.outputs["usd"] = pathlib.Path(args.out).resolve()
+        video = args.video
+    from .run import run
+    result = run(scene, device=args.device, progress=not getattr(args, "quiet", False), video=video)
+    print("\n".join(result.summary()))
+    return 0 if all(((r.status != 2) & (r.status != 3)).all() for r in result.results) else 1
+
+
+def library() -> dict:
+    """The motion library: {name: movement} from warpanim/motions/*.toml."""
+    from .movement_file import load_movement
+    out = {}
+    for path in sorted((HERE / "motions").glob("*.toml")):
+        m = load_movement(path, out)
+        out[m.name] = m
+    return out
+
+
+def _motions(args, parser) -> int:
+    from .compound import CompoundMovement
+    lib = library()
+    if args.action == "list":
+        for name, m in lib.items():
+            kind = "compound" if isinstance(m, CompoundMovement) else "elementary"
+            print(f"{name:24s} {kind:10s} {m.doc}")
+        return 0
+    if args.name not in lib:
+        import difflib
+        close = difflib.get_close_matches(args.name or "", list(lib), n=1)
+        print(f"no movement '{args.name}'" + (f"; did you mean '{close[0]}'?" if close else
+                                               f" (movements: {', '.join(lib)})"), file=sys.stderr)
+        return 2
+    m = lib[args.name]
+    print(f"{m.name}: {m.doc}")
+    print("parameters:")
+    for p in m.params:
+        print(f"  {p.name:12s} {p.type:7s} {p.describe_domain():16s} default {p.default!r} {p.unit}  {p.doc}")
+    if isinstance(m, CompoundMovement):
+        print("parts: " + ", ".join(n.path for n in m.nodes))
+    else:
+        import numpy as np
+        print("DOFs: " + ", ".join(m.dofs))
+        defaults = {p.name: np.atleast_1d(p.default) for p in m.params}
+        print(f"nominal duration: {float(m.duration(defaults)[0]):g} s (defaults)")
+        for role in ("initial", "intermediate", "final"):
+            c = m.final_condition if role == "final" else getattr(m, role)
+            print(f"{role} condition: {c if c is not None else 'none'}")
+    return 0
+
+
+def _export(args) -> int:
+    from .result import Result
+    if not (args.usd or args.bvh):
+        print("export: give --usd FILE and/or --bvh FILE", file=sys.stderr)
+        return 2
+    res = Result.load(args.result)
+    if args.usd:
+        from . import export_usd
+        export_usd(res, args.usd)
+        print(f"wrote {args.usd}")
+    if args.bvh:
+        from . import export_bvh
+        export_bvh(res, args.bvh, instance=args.instance)
+        print(f"wrote {args.bvh}")
+    return 0
 
 
 if __name__ == "__main__":

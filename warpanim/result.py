@@ -52,11 +52,18 @@ class Result:
             with open(tmp, "wb") as f:
                 np.savez_compressed(f, times=self.times, q=self.q, status=self.status, fps=self.fps,
                                     events=self.events if self.events is not None else np.zeros(0),
-                                    dof_names=np.array(self.character.dof_names), name=self.name)
+                                    dof_names=np.array(self.character.dof_names), name=self.name,
+                                    model=str(self.character.source), body_scale=self.character.body_scale)
 
     @classmethod
-    def load(cls, path, character):
+    def load(cls, path, character=None):
+        """A saved result; without a character, the saved model with the saved body scales."""
         with np.load(path, allow_pickle=False) as z:
+            if character is None:
+                from .character import load_character
+                character = load_character(str(z["model"]))
+                if len(z["body_scale"]) > 1 or z["body_scale"][0] != 1:
+                    character = character.with_variants(body_scale=z["body_scale"])
             if list(z["dof_names"]) != list(character.dof_names):
                 raise ValueError(f"{path}: saved for other DOFs than character '{character.name}' has")
             return cls(character, z["times"], z["q"], z["status"], float(z["fps"]),
