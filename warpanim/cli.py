@@ -27,6 +27,11 @@ def main(argv=None) -> int:
     run.add_argument("--device", default=None, help="cpu or cuda:0 (default: CUDA if available, else CPU)")
     run.add_argument("--out", default=None, help="write the USD stage here instead (.usd, .usda or .usdc)")
     run.add_argument("--video", default=None, help="also render a preview video here (.mp4)")
+    run.add_argument("--instances", type=int, default=None, help="instances per character group, instead of "
+                     "the scene's counts")
+    run.add_argument("--seed", type=int, default=0, help="added to every seed of the scene: another draw of its "
+                     "random placement, variation and pushes (default 0)")
+    run.add_argument("--frames", default=None, help="also write the preview's frames as PNG into this folder")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     val = sub.add_parser("validate", help="check a scene file; list every problem; exit 2 if any",
                          description="Check a scene file: every problem with its file, line, key, what is wrong "
@@ -70,7 +75,7 @@ def _scene_command(args) -> int:
     from .scene import SceneError, load_scene
     path = HERE / "scenes" / "demo.toml" if args.command == "demo" else args.scene
     try:
-        scene = load_scene(path)
+        scene = load_scene(path, getattr(args, "instances", None), getattr(args, "seed", 0))
     except SceneError as e:
         print("\n".join(e.problems), file=sys.stderr)
         print(f"{len(e.problems)} problem{'s' if len(e.problems) != 1 else ''} in {path}", file=sys.stderr)
@@ -92,7 +97,8 @@ def _scene_command(args) -> int:
             scene.outputs["usd"] = pathlib.Path(args.out).resolve()
         video = args.video
     from .run import run
-    result = run(scene, device=args.device, progress=not getattr(args, "quiet", False), video=video)
+    result = run(scene, device=args.device, progress=not getattr(args, "quiet", False), video=video,
+                 frames_dir=getattr(args, "frames", None))
     print("\n".join(result.summary()))
     return 0 if all(((r.status != 2) & (r.status != 3)).all() for r in result.results) else 1
 

@@ -86,11 +86,16 @@ def load_movement(path, library: dict | None = None):
     if not path.is_file():
         raise MovementError(f"{path}: no such movement file")
     text = path.read_text()
-    w = _Where(path, text)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise MovementError(f"{path}: not valid TOML: {e}") from None
+    return movement_from_dict(data, path, library, text)
+
+
+def movement_from_dict(data: dict, path, library: dict | None = None, text: str = ""):
+    """A movement from its parsed TOML form (a file's, or a table inline in a scene at ``path``)."""
+    w = _Where(pathlib.Path(path), text)
     if "track" in data:
         return _compound(data, w, library or {})
     return TomlMovement(data, w)

@@ -51,7 +51,7 @@ def _qmul(a, b):
     return mul(a, b)
 
 
-def run(scene, device=None, progress: bool = True, out=None, video=None) -> SceneRun:
+def run(scene, device=None, progress: bool = True, out=None, video=None, frames_dir=None) -> SceneRun:
     """Simulate every group of the scene in lockstep, chunk by chunk; write the outputs it
     names, and a preview video (``video`` path, or the scene's output.video) rendered while
     the simulation runs."""
@@ -81,7 +81,7 @@ def run(scene, device=None, progress: bool = True, out=None, video=None) -> Scen
         from .render import Preview
         xy = np.concatenate([g.offsets[:, :2] for g in scene.groups])
         preview = Preview(video, scene.fps, [s.ch for s in sims], (xy.min(0) - 1, xy.max(0) + 1),
-                          boxes=scene.contact.boxes)
+                          boxes=scene.contact.boxes, frames_dir=frames_dir)
     steps = int(round(scene.duration / scene.dt))
     chunk = max(1, int(round(0.1 / scene.dt)))
     total, fed = steps * sum(g.count for g in scene.groups), 0

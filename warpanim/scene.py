@@ -69,8 +69,12 @@ class Scene:
 class _Checker:
     """Collects problems, each with the file, the best-effort line and the key."""
 
-    def __init__(self, path: pathlib.Path, text: str):
-        self.path, self.lines, self.problems = path, text.splitlines(), []
+    def __init__(self, path: pathlib.Path, text: str, seed: int = 0):
+        self.path, self.lines, self.problems, self.seed_offset = path, text.splitlines(), [], int(seed)
+
+    def seed(self, d, key) -> int:
+        """A table's seed (default 0) plus the run's seed offset (``warpanim run --seed``)."""
+        return self.number(d, "seed", key, 0, lo=0, integer=True) + self.seed_offset
 
     def line(self, key: str) -> int | None:
         """The line of a key such as "characters[1].variation.body_scale": after the header of
@@ -156,7 +160,7 @@ def _values(c: _Checker, spec, key: str, n: int, lo=None, hi=None):
         if not (isinstance(ab, list) and len(ab) == 2 and all(isinstance(x, (int, float)) for x in ab)):
             c.add(f"{key}.{kind}", f"must be a list of 2 numbers, got {ab!r}")
             return None
-        rng = np.random.default_rng(c.number(spec, "seed", key, 0, integer=True))
+        rng = np.random.default_rng(c.seed(spec, key))
         out = {"uniform": lambda: rng.uniform(ab[0], ab[1], n), "normal": lambda: rng.normal(ab[0], ab[1], n),
                "linspace": lambda: np.linspace(ab[0], ab[1], n)}[kind]()
     else:
@@ -174,7 +178,7 @@ def _placement(c: _Checker, spec, key: str, n: int):
     c.table(spec, key, {"kind", "spacing", "origin", "min", "max", "seed", "heading"})
     kind = spec.get("kind", "grid")
     heading = spec.get("heading", 0.0)
-    rng = np.random.default_rng(c.number(spec, "seed", key, 0, integer=True))
+    rng = np.random.default_rng(c.seed(spec, key))
     if kind == "grid":
         spacing = c.number(spec, "spacing", key, 1.5, lo=0, lo_open=True)
         origin = c.vector(spec, "origin", key, 2, [0.0, 0.0])
@@ -185,6 +189,7 @@ def _placement(c: _Checker, spec, key: str, n: int):
         lo, hi = c.vector(spec, "min", key, 2, [-5.0, -5.0]), c.vector(spec, "max", key, 2, [5.0, 5.0])
         if np.any(hi <= lo):
             c.add(f"{key}.max", "must exceed min in both coordinates")
+            hi = np.maximum(hi, lo)
         xy = rng.uniform(lo, hi, (n, 2))
     else:
         c.add(f"{key}.kind", f"must be \"grid\" or \"random\", got {kind!r}")
@@ -202,18 +207,21 @@ def _placement(c: _Checker, spec, key: str, n: int):
 def validate(path) -> list[str]:
     """Every problem of a scene file (empty when it is valid)."""
     try:
-        _load(pathlib.Path(path))
+        load_scene(path)
     except SceneError as e:
         return e.problems
     return []
 
 
-def load_scene(path) -> Scene:
-    """A checked Scene; SceneError lists every problem."""
-    return _load(pathlib.Path(path))
+def load_scene(path, instances: int | None = None, seed: int = 0) -> Scene:
+    """A checked Scene; SceneError lists every problem. instances: every group's count instead
+    of the file's; seed: added to every seed in the file (another draw of the same scene)."""
+    if instances is not None and int(instances) < 1:
+        raise SceneError([f"instances must be >= 1, got {instances}"])
+    return _load(pathlib.Path(path), instances, seed)
 
 
-def _load(path: pathlib.Path) -> Scene:
+def _load(path: pathlib.Path, instances, seed) -> Scene:
     from .character import CharacterError, load_character
     from .movement import MovementError
     from .movement_file import load_movement
@@ -227,7 +235,7 @@ def _load(path: pathlib.Path) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError([f"{path}: not valid TOML: {e}"]) from None
-    c = _Checker(path, text)
+    c = _Checker(path, text, seed)
     c.table(data, "", {"version", "name", "simulation", "environment", "characters", "push", "output"})
     if data.get("version") != VERSION:
         c.add("version", f"must be {VERSION} (the scene format this warpanim reads), got {data.get('version')!r}")
@@ -239,7 +247,7 @@ def _load(path: pathlib.Path) -> Scene:
     tick = c.number(sim, "tick", "simulation", lo=dt) if "tick" in sim else None
 
     env = c.table(data.get("environment", {}), "environment",
-                  {"ground", "ground_z", "friction", "stiffness", "damping", "box"})
+                  {"ground", "ground_z", "friction", "stiffness", "damping", "box", "steps", "ramp"})
     contact = ContactParams()
     if not isinstance(env.get("ground", True), bool):
         c.add("environment.ground", f"must be true or false, got {env.get('ground')!r}")
@@ -257,6 +265,38 @@ def _load(path: pathlib.Path) -> Scene:
         yaw = np.radians(c.number(box, "yaw", key, 0.0))
         contact.boxes.append((c.vector(box, "center", key, 3), np.abs(size) / 2,
                               (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))))
+
+    for j, st in enumerate(env.get("steps", [])):
+        key = f"environment.steps[{j}]"
+        st = c.table(st, key, {"start", "yaw", "count", "rise", "run", "width"})
+        start, yaw = c.vector(st, "start", key, 2, [0.0, 0.0]), np.radians(c.number(st, "yaw", key, 0.0))
+        count = c.number(st, "count", key, 3, lo=1, integer=True)
+        rise = c.number(st, "rise", key, 0.15, lo=0, lo_open=True)
+        run = c.number(st, "run", key, 0.3, lo=0, lo_open=True)
+        width = c.number(st, "width", key, 1.5, lo=0, lo_open=True)
+        fwd = np.array([np.cos(yaw), np.sin(yaw)])
+        for k in range(count):  # step k: a box from the ground to its tread, run long
+            centre = np.r_[start + fwd * run * (k + 0.5), contact.ground_z + rise * (k + 1) / 2]
+            contact.boxes.append((centre, np.array([run / 2, width / 2, rise * (k + 1) / 2]),
+                                  (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))))
+    for j, ra in enumerate(env.get("ramp", [])):
+        key = f"environment.ramp[{j}]"
+        ra = c.table(ra, key, {"start", "yaw", "length", "width", "angle"})
+        start, yaw = c.vector(ra, "start", key, 2, [0.0, 0.0]), np.radians(c.number(ra, "yaw", key, 0.0))
+        length = c.number(ra, "length", key, 3.0, lo=0, lo_open=True)
+        width = c.number(ra, "width", key, 1.5, lo=0, lo_open=True)
+        angle = np.radians(c.number(ra, "angle", key, 10.0, lo=0, lo_open=True, hi=45))
+        thick = 0.2
+        fwd = np.array([np.cos(yaw), np.sin(yaw)])
+        # a slab tilted up by `angle` about the ramp's lateral axis, its top surface rising from
+        # the ground at `start` to length sin(angle) at the far end
+        mid = length / 2
+        centre = np.r_[start + fwd * mid * np.cos(angle) + fwd * thick / 2 * np.sin(angle),
+                       contact.ground_z + mid * np.sin(angle) - thick / 2 * np.cos(angle)]
+        qyaw = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+        qpitch = np.array([np.cos(-angle / 2), 0.0, np.sin(-angle / 2), 0.0])
+        from .usd import _qmul
+        contact.boxes.append((centre, np.array([length / 2, width / 2, thick / 2]), tuple(_qmul(qyaw, qpitch))))
 
     groups, names = [], set()
     chars = data.get("characters")
@@ -277,22 +317,23 @@ def _load(path: pathlib.Path) -> Scene:
             ch = load_character(model_path)
         except CharacterError as e:
             c.add(f"{key}.model", str(e))
-        count = c.number(g, "count", key, 1, lo=1, integer=True)
+        count = c.number(g, "count", key, 1, lo=1, integer=True) if instances is None else int(instances)
         offsets, heading = _placement(c, g.get("placement", "grid"), f"{key}.placement", count)
         var = c.table(g.get("variation", {}), f"{key}.variation", {"body_scale", "mass_scale", "strength_scale"})
         variation = {k: _values(c, v, f"{key}.variation.{k}", count, lo=0, hi=10) for k, v in var.items()}
-        script = c.table(g.get("script", {}), f"{key}.script", {"movement", "params"})
+        script = c.table(g.get("script", {}), f"{key}.script", {"movement", "inline", "params"})
         movement, params = None, {}
-        if "movement" in script:
-            mpath = path.parent / str(script["movement"])
+        if "movement" in script and "inline" in script:
+            c.add(f"{key}.script", "give movement (a file or library name) or inline (a movement table), not both")
+        if "movement" in script or "inline" in script:
             try:
-                movement = load_movement(mpath)
+                movement = _script_movement(script, path, f"{key}.script")
                 if ch is not None:
                     from .compound import as_compound
                     for node in as_compound(movement).nodes:
                         node.movement.check(ch)
             except (MovementError, ParamError) as e:
-                c.add(f"{key}.script.movement", str(e))
+                c.add(f"{key}.script.{'inline' if 'inline' in script else 'movement'}", str(e))
         ps = script.get("params", {})
         if ps and movement is None:
             c.add(f"{key}.script.params", "parameters need a movement")
@@ -330,7 +371,7 @@ def _load(path: pathlib.Path) -> Scene:
         force = c.number(pu, "force", key, 100.0, lo=0)
         d = pu.get("direction", [1.0, 0.0, 0.0])
         if d == "random":
-            a = np.random.default_rng(c.number(pu, "seed", key, 0, integer=True)).uniform(-np.pi, np.pi, grp.count)
+            a = np.random.default_rng(c.seed(pu, key)).uniform(-np.pi, np.pi, grp.count)
             dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], 1)
         else:
             v = c.vector(pu, "direction", key, 3)
@@ -359,3 +400,25 @@ def _load(path: pathlib.Path) -> Scene:
         raise SceneError(c.problems)
     return Scene(path, str(data.get("name", path.stem)), dt, duration, fps, gravity, tick, contact, groups,
                  pushes, outputs)
+
+
+def _script_movement(script: dict, scene_path: pathlib.Path, key: str):
+    """The movement of a script: a library name, a movement file beside the scene, or an inline
+    movement table (the movement file format, as a TOML table)."""
+    from .cli import library
+    from .movement import MovementError
+    from .movement_file import load_movement, movement_from_dict
+    lib = library()
+    if "inline" in script:
+        if not isinstance(script["inline"], dict):
+            raise MovementError(f"{scene_path}: {key}.inline must be a table in the movement file format")
+        return movement_from_dict(script["inline"], scene_path, lib)
+    ref = str(script["movement"])
+    if ref in lib:
+        return lib[ref]
+    if not ref.endswith(".toml"):
+        import difflib
+        close = difflib.get_close_matches(ref, list(lib), n=1)
+        raise MovementError(f"no library movement '{ref}'" + (f"; did you mean '{close[0]}'?" if close else
+                            f" (library: {', '.join(lib)}; or a .toml file beside the scene)"))
+    return load_movement(scene_path.parent / ref, lib)
