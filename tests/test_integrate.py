@@ -3,7 +3,7 @@
 import numpy as np
 import warp as wp
 
-from warpanim.demo import _com_and_angmom, initial_states, run_demo
+from warpanim.check import _com_and_angmom, initial_states, run_check
 from warpanim.kernels.dynamics import make_data
 from warpanim.kernels.integrate import passive_step_kernel
 
@@ -38,13 +38,13 @@ def test_free_fall_converges_to_ballistic_motion(humanoid, device):
 
 
 def test_demo_runs_and_reports(capsys, device):
-    s = run_demo(instances=8, duration=0.05, device=device)
+    s = run_check(instances=8, duration=0.05, device=device)
     out = capsys.readouterr().out
     assert "8 passive humanoids" in out and "failed instances  0" in out
     assert s["non_finite"] == 0 and s["com_deviation_m"] < 0.01 and s["angmom_drift"] < 0.05
 
 
-def test_cli_demo(capsys):
+def test_cli_check(capsys):
     from warpanim.cli import main
-    assert main(["demo", "--instances", "4", "--duration", "0.02", "--device", "cpu"]) == 0
+    assert main(["check", "--instances", "4", "--duration", "0.02", "--device", "cpu"]) == 0
     assert "4 passive humanoids" in capsys.readouterr().out

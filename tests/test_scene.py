@@ -48,8 +48,11 @@ bvh_instance = 2
 """
 
 
-def test_shipped_scene_is_valid():
-    assert wa.scene.validate(SCENES / "arms_crowd.toml") == []
+def test_shipped_scenes_are_valid():
+    shipped = sorted(SCENES.glob("*.toml"))
+    assert {p.name for p in shipped} >= {"demo.toml", "arms_crowd.toml"}
+    for path in shipped:
+        assert wa.scene.validate(path) == [], path
 
 
 def test_scene_runs_end_to_end(tmp_path):

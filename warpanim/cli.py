@@ -66,8 +66,8 @@ def main(argv=None) -> int:
         return _export(args)
     if args.instances < 1 or args.duration <= 0 or args.dt <= 0:
         p.error("--instances must be >= 1, --duration and --dt > 0")
-    from .demo import run_demo
-    s = run_demo(args.instances, args.duration, args.dt, args.device, args.seed)
+    from .check import run_check
+    s = run_check(args.instances, args.duration, args.dt, args.device, args.seed)
     return 0 if s["non_finite"] == 0 else 1
 
 

@@ -1,10 +1,9 @@
-"""The interim demo: a batch of passive humanoids tumbling in free fall, checked against physics.
+"""``warpanim check``: a batch of passive humanoids tumbling in free fall, checked against physics.
 
-Until scenes land (the scene issue), the demo runs and checks the engine's core: batched
-forward dynamics and semi-implicit integration of the built-in humanoid on the device,
-judged against what physics requires of free fall, with MuJoCo as the judge: the centre of mass follows the
-ballistic path, and the angular momentum about it is conserved (gravity exerts no torque
-about the CoM; joint damping is internal).
+It runs the engine's core on the device: batched forward dynamics and semi-implicit
+integration of the built-in humanoid. MuJoCo is the judge of what physics requires of free
+fall: the centre of mass follows the ballistic path, and the angular momentum about it is
+conserved (gravity exerts no torque about the CoM; joint damping is internal).
 """
 
 from __future__ import annotations
@@ -51,7 +50,7 @@ def _com_and_angmom(ch, q, qd):
     return out[:, :3], out[:, 3:6], out[:, 6:]
 
 
-def run_demo(instances: int = 1024, duration: float = 0.5, dt: float = 1e-3, device=None, seed: int = 0,
+def run_check(instances: int = 1024, duration: float = 0.5, dt: float = 1e-3, device=None, seed: int = 0,
              out=None) -> dict:
     out = out or sys.stdout
     ch = load_character("humanoid")
@@ -86,7 +85,7 @@ def run_demo(instances: int = 1024, duration: float = 0.5, dt: float = 1e-3, dev
     summary = dict(instances=instances, steps=steps, device=dev, wall_s=wall,
                    instance_steps_per_s=instances * steps / wall, com_deviation_m=com_dev,
                    angmom_drift=drift, angmom_drift_median=drift_median, non_finite=int((~finite).sum()))
-    print(f"warpanim demo: {instances} passive humanoids ({ch.nv} DOF, {ch.body_mass[0].sum():.0f} kg) "
+    print(f"warpanim check: {instances} passive humanoids ({ch.nv} DOF, {ch.body_mass[0].sum():.0f} kg) "
           f"tumbling in free fall for {t:g} s at dt = {dt * 1e3:g} ms on {dev}", file=out)
     print(f"  simulated         {steps} steps in {wall:.2f} s: {summary['instance_steps_per_s']:,.0f} "
           "instance-steps/s", file=out)
@@ -94,6 +93,6 @@ def run_demo(instances: int = 1024, duration: float = 0.5, dt: float = 1e-3, dev
     print(f"  angular momentum  about the CoM, relative drift: median {drift_median * 100:.3f} %, largest "
           f"{drift * 100:.3f} % (MuJoCo's mj_subtreeVel on warpanim's states; first-order in dt)", file=out)
     print(f"  failed instances  {summary['non_finite']} (non-finite state)", file=out)
-    print("  (keyframed, muscle-driven characters on the ground: wa.Simulation; scenes replace this demo)",
+    print("  (keyframed, muscle-driven characters on the ground: wa.Simulation and scenes: warpanim run)",
           file=out)
     return summary
