@@ -79,7 +79,8 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
     preview = None
     if video is not None:
         from .render import Preview
-        xy = np.concatenate([g.offsets[:, :2] for g in scene.groups])
+        xy = np.concatenate([g.offsets[:, :2] for g in scene.groups]
+                            + [np.asarray(b[0], float)[None, :2] for b in scene.contact.boxes])
         preview = Preview(video, scene.fps, [s.ch for s in sims], (xy.min(0) - 1, xy.max(0) + 1),
                           boxes=scene.contact.boxes, frames_dir=frames_dir)
     steps = int(round(scene.duration / scene.dt))
