@@ -9,9 +9,11 @@ the simulation produces them (the paper's visualisation thread) and writes an MP
 Each character model's bodies are meshes built from its MJCF geoms; instances are coloured by
 status (running grey, done blue, failed red). The camera frames the crowd's region from the
 front and above; the ground is a grey plane with a 1 m grid. At most ``max_instances`` per
-group are drawn (a preview, not the export). OpenGL through EGL (headless), else OSMesa:
-``PYOPENGL_PLATFORM`` is chosen before pyrender is imported; pyrender, trimesh and imageio
-are imported only here.
+group are drawn (a preview, not the export). OpenGL through EGL, headless (Mesa's software
+rasteriser where there is no GPU; .ci/run installs it). OSMesa is chosen only where no libEGL
+exists, and works only with PyOpenGL >= 3.1.5, which pyrender 0.1.45's pin (3.1.0) excludes.
+``PYOPENGL_PLATFORM`` is set before pyrender is imported; pyrender, trimesh and imageio are
+imported only here.
 """
 
 from __future__ import annotations
