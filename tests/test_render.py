@@ -47,3 +47,28 @@ def test_interrupted_preview_leaves_nothing_behind(standing, tmp_path):
             video.feed(0, frames[0], np.array([0, 0]))
             raise KeyboardInterrupt
     assert list(tmp_path.iterdir()) == []
+
+
+def test_osmesa_fall_back_renders(tmp_path):
+    """Where there is no EGL: OSMesa, with the PyOpenGL pyrender pins (run in a fresh process,
+    since the platform is chosen before pyrender is imported)."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+    if not ctypes.util.find_library("OSMesa"):
+        pytest.skip("libOSMesa is not installed (.ci/run installs it)")
+    code = f"""
+import numpy as np, warpanim as wa
+from warpanim.render import Preview
+ch = wa.load_character("humanoid")
+sim = wa.Simulation(ch, 1, fps=25, device="cpu")
+sim.step(80)
+with Preview({str(tmp_path / 'o.mp4')!r}, 25, [ch], ((-1, -1), (1, 1)), size=(160, 96)) as v:
+    for f in sim.frames()[1]:
+        v.feed(0, f, np.array([1]))
+"""
+    env = dict(os.environ, PYOPENGL_PLATFORM="osmesa")
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, cwd=tmp_path, timeout=300)
+    frames = [f for f in imageio.get_reader(tmp_path / "o.mp4")]
+    assert len(frames) == 3 and frames[-1].std() > 10

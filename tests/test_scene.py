@@ -270,8 +270,11 @@ def test_every_key_of_a_full_scene_parses_and_runs(tmp_path):
     assert [r.num_instances for r in res.results] == [3, 2]
     assert list(res.results[1].status) == [1, 1]
     np.testing.assert_allclose(res.results[1].q[-1, :, 0], [-0.5, 0.5], atol=0.05)  # the arms reached
-    from pxr import Usd
+    from pxr import Usd, UsdValidation
     stage = Usd.Stage.Open(str(tmp_path / "out" / "full.usdc"))
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    assert [e.GetMessage() for e in ctx.Validate(stage) if e.GetType() == UsdValidation.ValidationErrorType.Error] == []
+    assert len([p for p in stage.Traverse() if p.GetName().startswith("Box_")]) == 5
     assert stage.GetPrimAtPath("/World/adults/c_0002").IsInstance()
     assert stage.GetPrimAtPath("/World/arms/c_0001").IsInstance()
     assert (tmp_path / "out" / "full.bvh").is_file()

@@ -10,10 +10,9 @@ Each character model's bodies are meshes built from its MJCF geoms; instances ar
 status (running grey, done blue, failed red). The camera frames the crowd's region from the
 front and above; the ground is a grey plane with a 1 m grid. At most ``max_instances`` per
 group are drawn (a preview, not the export). OpenGL through EGL, headless (Mesa's software
-rasteriser where there is no GPU; .ci/run installs it). OSMesa is chosen only where no libEGL
-exists, and works only with PyOpenGL >= 3.1.5, which pyrender 0.1.45's pin (3.1.0) excludes.
-``PYOPENGL_PLATFORM`` is set before pyrender is imported; pyrender, trimesh and imageio are
-imported only here.
+rasteriser where there is no GPU; .ci/run installs it), else OSMesa, with a shim for the
+PyOpenGL 3.1.0 that pyrender 0.1.45 pins (``_osmesa_shim``). ``PYOPENGL_PLATFORM`` is set
+before pyrender is imported; pyrender, trimesh and imageio are imported only here.
 """
 
 from __future__ import annotations
@@ -34,10 +33,46 @@ MAX_INSTANCES = 256
 
 def _gl_platform():
     """EGL if libEGL loads, else OSMesa; respects a PYOPENGL_PLATFORM already set."""
-    if "PYOPENGL_PLATFORM" in os.environ:
+    if "PYOPENGL_PLATFORM" not in os.environ:
+        import ctypes.util
+        os.environ["PYOPENGL_PLATFORM"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
+    if os.environ["PYOPENGL_PLATFORM"] == "osmesa":
+        _osmesa_shim()
+
+
+def _osmesa_shim():
+    """pyrender pins PyOpenGL 3.1.0, whose OSMesa support lacks what pyrender's OSMesa platform
+    needs (fixed in PyOpenGL 3.1.5): OSMesaCreateContextAttribs and its constants, and a
+    hashable current context. Supply them from libOSMesa, so that the fall-back works with
+    the versions the package installs."""
+    import ctypes
+
+    import OpenGL.osmesa as osm
+    from OpenGL import platform as _p
+    if hasattr(osm, "OSMesaCreateContextAttribs"):
         return
-    import ctypes.util
-    os.environ["PYOPENGL_PLATFORM"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
+    lib = _p.PLATFORM.OSMesa
+    create = lib.OSMesaCreateContextAttribs
+    create.restype, create.argtypes = ctypes.c_void_p, [ctypes.POINTER(ctypes.c_int), ctypes.c_void_p]
+    def ptr(a):  # numpy or ctypes arrays, as PyOpenGL hands them over
+        return a.ctypes.data if hasattr(a, "ctypes") else ctypes.cast(a, ctypes.c_void_p).value
+
+    osm.OSMesaCreateContextAttribs = lambda attrs, share: create(
+        ctypes.cast(ptr(attrs), ctypes.POINTER(ctypes.c_int)), share)
+    current = lib.OSMesaGetCurrentContext
+    current.restype = ctypes.c_void_p  # an int: PyOpenGL keys its per-context data by it
+    _p.PLATFORM.GetCurrentContext = current
+    _p.PLATFORM.CurrentContextIsValid = current
+    make = lib.OSMesaMakeCurrent
+    make.restype = ctypes.c_int
+    make.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int]
+    osm.OSMesaMakeCurrent = lambda ctx, buf, typ, w, h: make(ctx, ptr(buf), int(typ), w, h)
+    destroy = lib.OSMesaDestroyContext
+    destroy.argtypes = [ctypes.c_void_p]
+    osm.OSMesaDestroyContext = destroy
+    for name, value in (("OSMESA_DEPTH_BITS", 0x30), ("OSMESA_PROFILE", 0x33), ("OSMESA_CORE_PROFILE", 0x34),
+                        ("OSMESA_CONTEXT_MAJOR_VERSION", 0x36), ("OSMESA_CONTEXT_MINOR_VERSION", 0x37)):
+        setattr(osm, name, value)
 
 
 def body_meshes(ch) -> list:
