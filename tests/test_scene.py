@@ -250,8 +250,8 @@ def test_every_key_of_a_full_scene_parses_and_runs(tmp_path):
     assert len(c.boxes) == 1 + 3 + 1
     # the ramp's top face rises from the ground at its start to length sin(angle) at its far end
     centre, half, quat = c.boxes[-1]
-    from warpanim.bvh import _quat_to_matrix
-    R = _quat_to_matrix(np.asarray(quat, float))
+    from warpanim.rotations import matrix
+    R = matrix(quat)
     near = centre + R @ (half * [-1, 1, 1])
     far = centre + R @ (half * [1, 1, 1])
     np.testing.assert_allclose([near[0], near[2]], [-6.0, 0.0], atol=1e-9)
@@ -268,6 +268,11 @@ def test_every_key_of_a_full_scene_parses_and_runs(tmp_path):
     assert scene.pushes[0].body == "pelvis" and np.allclose(scene.pushes[0].force, [0, 20, 0])
     res = wa.run(scene, device="cpu", progress=False)
     assert [r.num_instances for r in res.results] == [3, 2]
+    assert res.status.shape == (5,) and len(res.times) == 4
+    with pytest.raises(ValueError, match="different models"):
+        res.q
+    assert set(res.events["instance"]) == {0, 1, 2, 3, 4}
+    wa.export_usd(res, tmp_path / "again.usda")  # DESIGN.md: wa.export_usd(result, path)
     assert list(res.results[1].status) == [1, 1]
     np.testing.assert_allclose(res.results[1].q[-1, :, 0], [-0.5, 0.5], atol=0.05)  # the arms reached
     from pxr import Usd, UsdValidation

@@ -14,16 +14,10 @@ import numpy as np
 
 from .atomic import atomic_path
 from .dynamics import forward_kinematics
+from .rotations import matrix
 from .usd import local_transforms
 
 Z_UP_TO_Y_UP = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
-
-
-def _quat_to_matrix(q):
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
 
 
 def euler_zxy(R):
@@ -44,7 +38,7 @@ def export_bvh(result, path, instance: int = 0):
     x = forward_kinematics(ch.variant(i), result.q[:, i]).astype(float)  # [F, nbody, 7]
     t, r = local_transforms(ch, x)
     t = t @ C.T
-    R = C @ _quat_to_matrix(r) @ C.T
+    R = C @ matrix(r) @ C.T
     ang = np.degrees(euler_zxy(R))  # [F, nbody, 3]
     moving = np.ptp(t, axis=0).max(-1) > 1e-6
     roots = ch.body_parent[1:] == 0

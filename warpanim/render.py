@@ -26,6 +26,7 @@ import numpy as np
 
 from .atomic import atomic_path
 from .dynamics import forward_kinematics
+from .rotations import pose
 from .usd import STATUS_COLOR, _geom_mesh
 
 MAX_INSTANCES = 256
@@ -182,10 +183,10 @@ class Preview:
             b = trimesh.creation.box(2 * np.asarray(box[1], float))
             quat = box[2] if len(box) > 2 and box[2] is not None else (1.0, 0.0, 0.0, 0.0)
             scene.add(pyrender.Mesh.from_trimesh(b, smooth=False, material=pyrender.MetallicRoughnessMaterial(
-                baseColorFactor=[0.8, 0.7, 0.5, 1.0])), pose=_pose(np.r_[box[0], np.asarray(quat, float)]))
+                baseColorFactor=[0.8, 0.7, 0.5, 1.0])), pose=pose(np.r_[box[0], np.asarray(quat, float)]))
         cam_pos = np.array([centre[0] - 0.9 * extent - 3.0, centre[1] - 0.35 * extent - 1.0, 0.55 * extent + 1.8])
-        pose = _look_at(cam_pos, np.array([centre[0], centre[1], 0.8]))
-        scene.add(pyrender.PerspectiveCamera(yfov=np.radians(45), aspectRatio=W / H), pose=pose)
+        cam_pose = _look_at(cam_pos, np.array([centre[0], centre[1], 0.8]))
+        scene.add(pyrender.PerspectiveCamera(yfov=np.radians(45), aspectRatio=W / H), pose=cam_pose)
         scene.add(pyrender.DirectionalLight(intensity=3.5), pose=_look_at(cam_pos + [0, -3, 6], [*centre, 0]))
         meshes = []  # per group: per body: {status colour: pyrender.Mesh}
         for ch in self.characters:
@@ -222,7 +223,7 @@ class Preview:
                             node = None
                         if node is None:
                             node = nodes[key] = scene.add(mesh)
-                        scene.set_pose(node, _pose(x[i, b]))
+                        scene.set_pose(node, pose(x[i, b]))
                 if not last:
                     continue
                 color, _ = renderer.render(scene)
@@ -249,17 +250,6 @@ class Preview:
                 boxes.append(b)
         return pyrender.Mesh.from_trimesh(trimesh.util.concatenate(boxes), smooth=False,
                                           material=pyrender.MetallicRoughnessMaterial(baseColorFactor=[0.4, 0.42, 0.45, 1]))
-
-
-def _pose(x):
-    """4x4 pose from (xyz, quaternion wxyz)."""
-    w, a, b, c = x[3:]
-    T = np.eye(4)
-    T[:3, :3] = [[1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b)],
-                 [2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a)],
-                 [2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)]]
-    T[:3, 3] = x[:3]
-    return T
 
 
 def _look_at(eye, target, up=(0.0, 0.0, 1.0)):

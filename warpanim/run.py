@@ -17,6 +17,7 @@ import numpy as np
 
 from .character import load_character
 from .result import Result
+from .rotations import about_z, qmul
 from .scene import Scene, load_scene
 from .scheduler import STATUS_NAMES, Scheduler
 from .simulation import Simulation
@@ -30,6 +31,30 @@ class SceneRun:
     written: list
     reasons: dict  # group -> {why: count}
 
+    # DESIGN.md's result.q, .times, .status, .events: the groups' instances one after another
+    times = property(lambda self: self.results[0].times, doc="[F] frame times, s")
+    status = property(lambda self: np.concatenate([r.status for r in self.results]), doc="[N] all groups")
+
+    @property
+    def q(self) -> np.ndarray:
+        """[F, N, nq] of all groups, if they share one model's nq (else use ``results``)."""
+        if len({r.q.shape[2] for r in self.results}) != 1:
+            raise ValueError("the groups have different models: read result.results[k].q per group")
+        return np.concatenate([r.q for r in self.results], axis=1)
+
+    @property
+    def events(self) -> np.ndarray:
+        """Scheduler events of all groups, instance numbers counted across groups."""
+        out, base = [], 0
+        for r in self.results:
+            if r.events is not None and len(r.events):
+                e = r.events.copy()
+                e["instance"] += base
+                out.append(e)
+            base += r.num_instances
+        return np.concatenate(out) if out else np.zeros(0, dtype=self.results[0].events.dtype
+                                                        if self.results[0].events is not None else float)
+
     def summary(self) -> list[str]:
         out = []
         for r in self.results:
@@ -40,15 +65,6 @@ class SceneRun:
                 out.append(f"  {n} x {why}")
         out.append(f"wall time {self.wall_s:.1f} s; wrote " + (", ".join(map(str, self.written)) or "nothing"))
         return out
-
-
-def _yaw_quat(yaw):
-    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], 1)
-
-
-def _qmul(a, b):
-    from .usd import _qmul as mul
-    return mul(a, b)
 
 
 def run(scene, device=None, progress: bool = True, out=None, video=None, frames_dir=None) -> SceneRun:
@@ -68,7 +84,7 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
         sim = Simulation(ch, g.count, dt=scene.dt, device=device, fps=scene.fps, contact=scene.contact)
         q = sim.q.copy()
         if ch.free_root:
-            q[:, 3:7] = _qmul(_yaw_quat(g.heading), q[:, 3:7])
+            q[:, 3:7] = qmul(about_z(g.heading), q[:, 3:7])
             q[:, :3] += g.offsets
         sim.set_state(q, np.zeros((g.count, ch.nv)))
         for p in [p for p in scene.pushes if p.group == g.name]:

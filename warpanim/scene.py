@@ -21,6 +21,8 @@ import tomllib
 
 import numpy as np
 
+from .rotations import about_y, about_z, qmul
+
 VERSION = 1
 
 
@@ -263,8 +265,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
         if np.any(size <= 0):
             c.add(f"{key}.size", "every size must be > 0 (m, full extents)")
         yaw = np.radians(c.number(box, "yaw", key, 0.0))
-        contact.boxes.append((c.vector(box, "center", key, 3), np.abs(size) / 2,
-                              (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))))
+        contact.boxes.append((c.vector(box, "center", key, 3), np.abs(size) / 2, tuple(about_z(yaw))))
 
     for j, st in enumerate(env.get("steps", [])):
         key = f"environment.steps[{j}]"
@@ -277,8 +278,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
         fwd = np.array([np.cos(yaw), np.sin(yaw)])
         for k in range(count):  # step k: a box from the ground to its tread, run long
             centre = np.r_[start + fwd * run * (k + 0.5), contact.ground_z + rise * (k + 1) / 2]
-            contact.boxes.append((centre, np.array([run / 2, width / 2, rise * (k + 1) / 2]),
-                                  (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))))
+            contact.boxes.append((centre, np.array([run / 2, width / 2, rise * (k + 1) / 2]), tuple(about_z(yaw))))
     for j, ra in enumerate(env.get("ramp", [])):
         key = f"environment.ramp[{j}]"
         ra = c.table(ra, key, {"start", "yaw", "length", "width", "angle"})
@@ -293,10 +293,8 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
         mid = length / 2
         centre = np.r_[start + fwd * mid * np.cos(angle) + fwd * thick / 2 * np.sin(angle),
                        contact.ground_z + mid * np.sin(angle) - thick / 2 * np.cos(angle)]
-        qyaw = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-        qpitch = np.array([np.cos(-angle / 2), 0.0, np.sin(-angle / 2), 0.0])
-        from .usd import _qmul
-        contact.boxes.append((centre, np.array([length / 2, width / 2, thick / 2]), tuple(_qmul(qyaw, qpitch))))
+        contact.boxes.append((centre, np.array([length / 2, width / 2, thick / 2]),
+                              tuple(qmul(about_z(yaw), about_y(-angle)))))
 
     groups, names = [], set()
     chars = data.get("characters")

@@ -25,14 +25,17 @@ import numpy as np
 from .atomic import atomic_path
 from .dynamics import forward_kinematics
 from .result import Result
+from .rotations import qconj, qmul, qrot
 
 STATUS_COLOR = {0: (0.75, 0.75, 0.75), 1: (0.35, 0.6, 0.85), 2: (0.9, 0.2, 0.15), 3: (0.9, 0.2, 0.15)}
 
 
 def export_usd(results, path, contact=None):
-    """Write one or several Results (character models side by side, same fps and frames)."""
+    """Write one or several Results (character models side by side, same fps and frames), or
+    what ``wa.run`` returned."""
     from pxr import Sdf, Usd, UsdGeom
 
+    results = getattr(results, "results", results)  # a SceneRun (wa.run) holds one Result per group
     results = [results] if isinstance(results, Result) else list(results)
     if not results:
         raise ValueError("nothing to export")
@@ -80,25 +83,6 @@ def joint_paths(ch) -> list[str]:
     return paths
 
 
-# ------------------------------------------------------------------------ quaternion helpers (wxyz)
-
-
-def _qmul(a, b):
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
-
-
-def _qconj(q):
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def _qrot(q, v):
-    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], -1)
-    return _qmul(_qmul(q, qv), _qconj(q))[..., 1:]
-
-
 def local_transforms(ch, x: np.ndarray):
     """Parent-relative translations [..., nbody, 3] and rotations [..., nbody, 4] (wxyz) from
     world poses x [..., nbody, 7] (forward_kinematics); the root's are world."""
@@ -106,8 +90,8 @@ def local_transforms(ch, x: np.ndarray):
     pos, quat = x[..., :3], x[..., 3:]
     ppos = np.where((par >= 0)[:, None], pos[..., np.maximum(par, 0), :], 0.0)
     pquat = np.where((par >= 0)[:, None], quat[..., np.maximum(par, 0), :], np.array([1.0, 0, 0, 0]))
-    inv = _qconj(pquat)
-    return _qrot(inv, pos - ppos), _qmul(inv, quat)
+    inv = qconj(pquat)
+    return qrot(inv, pos - ppos), qmul(inv, quat)
 
 
 def _matrix(pos, quat):

@@ -1,0 +1,53 @@
+"""Unit quaternions (w, x, y, z), vectorised over leading axes, as MuJoCo orders them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def qmul(a, b):
+    """The product a b (apply b, then a)."""
+    w1, x1, y1, z1 = np.moveaxis(np.asarray(a, float), -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(np.asarray(b, float), -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+
+
+def qconj(q):
+    return np.asarray(q, float) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def qrot(q, v):
+    """v rotated by q."""
+    v = np.asarray(v, float)
+    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], -1)
+    return qmul(qmul(q, qv), qconj(q))[..., 1:]
+
+
+def about_z(angle):
+    """Rotations by angle [...] (rad) about +Z."""
+    angle = np.asarray(angle, float)
+    z = np.zeros_like(angle)
+    return np.stack([np.cos(angle / 2), z, z, np.sin(angle / 2)], -1)
+
+
+def about_y(angle):
+    angle = np.asarray(angle, float)
+    z = np.zeros_like(angle)
+    return np.stack([np.cos(angle / 2), z, np.sin(angle / 2), z], -1)
+
+
+def matrix(q):
+    """Rotation matrices [..., 3, 3]."""
+    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def pose(x):
+    """4x4 transform from a pose (xyz, quaternion wxyz)."""
+    T = np.eye(4)
+    T[:3, :3] = matrix(x[3:7])
+    T[:3, 3] = x[:3]
+    return T
