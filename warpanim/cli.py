@@ -103,18 +103,9 @@ def _scene_command(args) -> int:
     return 0 if all(((r.status != 2) & (r.status != 3)).all() for r in result.results) else 1
 
 
-def library() -> dict:
-    """The motion library: {name: movement} from warpanim/motions/*.toml."""
-    from .movement_file import load_movement
-    out = {}
-    for path in sorted((HERE / "motions").glob("*.toml")):
-        m = load_movement(path, out)
-        out[m.name] = m
-    return out
-
-
 def _motions(args, parser) -> int:
     from .compound import CompoundMovement
+    from .motions import library
     lib = library()
     if args.action == "list":
         for name, m in lib.items():

@@ -403,7 +403,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
 def _script_movement(script: dict, scene_path: pathlib.Path, key: str):
     """The movement of a script: a library name, a movement file beside the scene, or an inline
     movement table (the movement file format, as a TOML table)."""
-    from .cli import library
+    from .motions import library
     from .movement import MovementError
     from .movement_file import load_movement, movement_from_dict
     lib = library()
