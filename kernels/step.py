@@ -4,7 +4,7 @@ Per step, for the state at time t (whose kinematics, contact forces and support 
 previous step, or ``sense_kernel`` after a state change, left in Data and State):
 7a. the initial conditions of the movements that start now;
 1. ideal: the acceleration commanded by the last re-interpolation (``qdd_cmd``);
-2. the external push of this time, added to the contact forces;
+2. the external pushes of this time, added to the contact forces;
 3. hybrid inverse dynamics: joint accelerations qdd_cmd, free root unactuated -> needed forces;
 4. muscle pairs: real forces from the needed ones, strains updated;
 5. forward dynamics with the real forces and the external forces; semi-implicit Euler;
@@ -51,10 +51,10 @@ class State:
     seg_n: wp.array2d(dtype=int)  # [N, nv] number of segments
     hold: wp.array2d(dtype=float)  # [N, nv] value held outside the segments (last key)
     end_t: wp.array2d(dtype=float)  # [N, nv] time of the last key, s
-    push_body: wp.array(dtype=int)  # [N] body (world excluded) pushed, -1 none
-    push_force: wp.array(dtype=wp.vec3)  # [N] N, world, at the body's CoM
-    push_start: wp.array(dtype=float)  # [N] s
-    push_end: wp.array(dtype=float)  # [N] s
+    push_body: wp.array2d(dtype=int)  # [N, P] body (world excluded) of each push, -1 none
+    push_force: wp.array2d(dtype=wp.vec3)  # [N, P] N, world, at the body's CoM
+    push_start: wp.array2d(dtype=float)  # [N, P] s
+    push_end: wp.array2d(dtype=float)  # [N, P] s
 
 
 @wp.func
@@ -101,12 +101,13 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
         st.status[i] = 2
         record(st, i, frames, slot)
         return
-    # 2. the push of this time, on top of the contact forces of this state
-    pb = st.push_body[i]
-    if pb >= 0 and t >= st.push_start[i] and t < st.push_end[i]:
-        f = st.push_force[i]
-        for k in range(3):
-            st.xfrc[i, pb, k] = st.xfrc[i, pb, k] + f[k]
+    # 2. the pushes of this time, on top of the contact forces of this state
+    for s in range(st.push_body.shape[1]):
+        pb = st.push_body[i, s]
+        if pb >= 0 and t >= st.push_start[i, s] and t < st.push_end[i, s]:
+            f = st.push_force[i, s]
+            for k in range(3):
+                st.xfrc[i, pb, k] = st.xfrc[i, pb, k] + f[k]
     # 3. hybrid inverse dynamics with the commanded accelerations (also the composite inertias,
     # which step 5 reuses: the configuration does not change in between)
     hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc, 1, st.need)

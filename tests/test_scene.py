@@ -230,6 +230,11 @@ at = 0.1
 duration = 0.1
 force = 20.0
 direction = [0.0, 1.0, 0.0]
+[[push]]
+characters = "adults"
+at = 0.2
+direction = "random"
+seed = 4
 [output]
 usd = "out/full.usdc"
 bvh = "out/full.bvh"
@@ -266,6 +271,7 @@ def test_every_key_of_a_full_scene_parses_and_runs(tmp_path):
     assert np.allclose(adults.variation["strength_scale"], 1.2)
     assert np.allclose(arms.offsets[:, 1], -8) and np.allclose(arms.params["to"], [-0.5, 0.5])
     assert scene.pushes[0].body == "pelvis" and np.allclose(scene.pushes[0].force, [0, 20, 0])
+    assert scene.pushes[1].body == "torso" and np.allclose(np.linalg.norm(scene.pushes[1].force, axis=1), 100)
     res = wa.run(scene, device="cpu", progress=False)
     assert [r.num_instances for r in res.results] == [3, 2]
     assert res.status.shape == (5,) and len(res.times) == 4
@@ -315,7 +321,6 @@ count = 3
     ("[characters.script]\nparams = { angle = 1 }\n", "parameters need a movement"),
     ("[[push]]\nbody = \"tail\"\n", r"push\[0\].body: 'tail' is not a body"),
     ("[[push]]\ndirection = [0, 0, 0]\n", "direction: must be a non-zero vector"),
-    ("[[push]]\n[[push]]\n", "one push per group"),
     ("[[characters]]\nname = \"group0\"\n", "'group0' names two groups"),
     ("[[characters]]\nmodel = \"nothing.xml\"\n", r"characters\[1\].model: "),
     ("[output]\nvideo = \"x.avi\"\n", "output.video: must be a file name ending in .mp4"),

@@ -265,6 +265,21 @@ def test_push_moves_the_pushed_instance_only(humanoid, device):
     assert sim.qd[1, 0] > 0.05 + abs(sim.qd[0, 0])
 
 
+def test_pushes_add_up_to_the_impulse(write_mjcf, device):
+    """A free 3 kg box without gravity or ground: each push adds F d / m to its velocity."""
+    box = wa.load_character(write_mjcf('<mujoco><option gravity="0 0 0"/><worldbody><body name="b" pos="0 0 1">'
+                                       '<freejoint/><geom type="box" size="0.1 0.1 0.1" mass="3"/></body>'
+                                       '</worldbody></mujoco>'))
+    sim = wa.Simulation(box, 2, dt=1e-3, device=device, contact=wa.ContactParams(ground=False), max_pushes=2)
+    sim.push("b", [6.0, 0, 0], start=0.1, duration=0.2)
+    sim.push("b", [0, -3.0, 0], start=0.25, duration=0.1, instances=[1])
+    sim.step(500)
+    np.testing.assert_allclose(sim.qd[:, :3], [[0.4, 0, 0], [0.4, -0.1, 0]], atol=1e-4)
+    sim.push("b", [1.0, 0, 0], start=1.0, duration=0.1, instances=[0])
+    with pytest.raises(ValueError, match="at most max_pushes=2"):
+        sim.push("b", [1.0, 0, 0], start=1.0, duration=0.1)
+
+
 def test_nan_instance_is_frozen_and_others_are_untouched(humanoid, device):
     def run(poison):
         sim = wa.Simulation(humanoid, 3, dt=1e-3, device=device, fps=50)

@@ -377,8 +377,6 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
                 c.add(f"{key}.direction", "must be a non-zero vector or \"random\"")
                 v = np.array([1.0, 0, 0])
             dirs = np.tile(v / np.linalg.norm(v), (grp.count, 1))
-        if any(q.group == grp.name for q in pushes):
-            c.add(key, f"group '{grp.name}' already has a push; one push per group for now")
         pushes.append(Push(grp.name, body, c.number(pu, "at", key, 1.0, lo=0),
                            c.number(pu, "duration", key, 0.2, lo=0, lo_open=True), force * dirs))
 

@@ -64,13 +64,14 @@ class Simulation:
     the rest pose of variant i % V, at rest.
 
     preview: the re-interpolation horizon H (s). fps: output frames per second (None: none).
-    max_keys: the most keys a DOF's ideal trajectory holds at once. block_dim: CUDA threads
-    per block of the step (one thread per instance).
+    max_keys: the most keys a DOF's ideal trajectory holds at once. max_pushes: the most
+    pushes an instance holds. block_dim: CUDA threads per block of the step (one thread per
+    instance).
     """
 
     def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
                  preview: float = 0.08, fps: float | None = None, contact: ContactParams | None = None,
-                 max_keys: int = 16, block_dim: int | None = None):
+                 max_keys: int = 16, max_pushes: int = 8, block_dim: int | None = None):
         if not isinstance(ch, Character):
             raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
         if int(num_instances) < 1:
@@ -79,7 +80,7 @@ class Simulation:
             raise ValueError(f"need dt > 0 and preview > dt, got dt={dt}, preview={preview}")
         self.ch, self.n, self.dt, self.preview = ch, int(num_instances), float(dt), float(preview)
         self.device = resolve_device(device)
-        self.max_keys = int(max_keys)
+        self.max_keys, self.max_pushes = int(max_keys), int(max_pushes)
         self.block_dim = 256 if block_dim is None else int(block_dim)  # CUDA threads per block (Warp's default)
         if fps is not None and not 0 < fps <= 1.0 / dt:
             raise ValueError(f"fps must be in (0, 1/dt = {1.0 / dt:g}], got {fps}")
@@ -102,8 +103,10 @@ class Simulation:
         st.xfrc = z((n, ch.nbody, 6))
         st.seg_t, st.seg_c = z((n, nv, self.max_keys)), z((n, nv, self.max_keys), wp.vec4)
         st.seg_n, st.hold, st.end_t = z((n, nv), int), z((n, nv)), z((n, nv))
-        st.push_body = wp.full(n, -1, dtype=int, device=dev)
-        st.push_force, st.push_start, st.push_end = z(n, wp.vec3), z(n), z(n)
+        P = self.max_pushes
+        st.push_body = wp.full((n, P), -1, dtype=int, device=dev)
+        st.push_force, st.push_start, st.push_end = z((n, P), wp.vec3), z((n, P)), z((n, P))
+        self._npush = np.zeros(n, np.int64)
         self._st = st
         self._frame_buf = z((1, 1, 1))
         self.attach_movements(*empty_plan(n, dev))
@@ -224,16 +227,27 @@ class Simulation:
         wp.launch(set_keys_kernel, dim=(n, len(dofs)), device=dev, inputs=[
             self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev), S])
 
-    def push(self, body: str | int, force, start: float, duration: float):
-        """Push a body (name or index) with force [3] or [N, 3] (N, world, at its CoM) from
-        ``start`` (s of simulated time) for ``duration`` s. One push per instance at a time."""
+    def push(self, body: str | int, force, start: float, duration: float, instances=None):
+        """Push a body (name or index) with force [3] or [n, 3] (N, world, at its CoM) from
+        ``start`` (s of simulated time) for ``duration`` s, on the given instances (default all
+        N). Pushes add up: each instance holds up to ``max_pushes``, past or future."""
         b = self.ch.body_names.index(body) if isinstance(body, str) else int(body)
-        force = np.broadcast_to(np.asarray(force, np.float32), (self.n, 3))
+        if not 0 <= b < self.ch.nbody:
+            raise ValueError(f"body {body!r} out of range 0..{self.ch.nbody - 1}")
+        rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
+        force = np.broadcast_to(np.asarray(force, np.float32), (len(rows), 3))
+        if not (np.isfinite(force).all() and np.isfinite(start) and duration > 0):
+            raise ValueError("push force and start must be finite and duration > 0")
+        slot = self._npush[rows]
+        if np.any(slot >= self.max_pushes):
+            raise ValueError(f"an instance holds at most max_pushes={self.max_pushes} pushes")
         st = self._st
-        st.push_body.fill_(b)
-        st.push_force.assign(np.ascontiguousarray(force))
-        st.push_start.fill_(float(start))
-        st.push_end.fill_(float(start + duration))
+        for name, values in (("push_body", b), ("push_force", force), ("push_start", float(start)),
+                             ("push_end", float(start + duration))):
+            a = getattr(st, name).numpy()
+            a[rows, slot] = values
+            getattr(st, name).assign(a)
+        self._npush[rows] += 1
 
     # ---------------------------------------------------------------------------- stepping
 
