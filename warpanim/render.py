@@ -26,7 +26,7 @@ import numpy as np
 
 from .atomic import atomic_path
 from .dynamics import forward_kinematics
-from .rotations import pose
+from .rotations import matrix, pose
 from .usd import STATUS_COLOR, _geom_mesh
 
 MAX_INSTANCES = 256
@@ -188,18 +188,21 @@ class Preview:
         cam_pose = _look_at(cam_pos, np.array([centre[0], centre[1], 0.8]))
         scene.add(pyrender.PerspectiveCamera(yfov=np.radians(45), aspectRatio=W / H), pose=cam_pose)
         scene.add(pyrender.DirectionalLight(intensity=3.5), pose=_look_at(cam_pos + [0, -3, 6], [*centre, 0]))
-        meshes = []  # per group: per body: {status colour: pyrender.Mesh}
+        # per group and body: flat-shaded vertex arrays, drawn once per status colour with
+        # every instance of that status as an instance pose (one draw call each)
+        shapes = []
         for ch in self.characters:
             per_body = []
             for shape in body_meshes(ch):
                 if shape is None:
                     per_body.append(None)
                     continue
-                tm = trimesh.Trimesh(*shape, process=False)
-                per_body.append({k: pyrender.Mesh.from_trimesh(tm, smooth=False, material=pyrender.MetallicRoughnessMaterial(
-                    baseColorFactor=[*c, 1.0], roughnessFactor=0.8)) for k, c in STATUS_COLOR.items()})
-            meshes.append(per_body)
-        nodes = {}  # (group, instance, body) -> node
+                prim = pyrender.Mesh.from_trimesh(trimesh.Trimesh(*shape, process=False), smooth=False).primitives[0]
+                per_body.append((prim.positions, prim.normals, prim.indices))
+            shapes.append(per_body)
+        materials = {k: pyrender.MetallicRoughnessMaterial(baseColorFactor=[*c, 1.0], roughnessFactor=0.8)
+                     for k, c in STATUS_COLOR.items()}
+        nodes = {}  # group -> its nodes of the last frame
         renderer = pyrender.OffscreenRenderer(W, H)
         writer = imageio.get_writer(str(tmp), format="FFMPEG", fps=self.fps, codec="libx264", quality=7,
                                     macro_block_size=8, pixelformat="yuv420p")
@@ -209,21 +212,20 @@ class Preview:
                 if item is None or getattr(self, "_abort", False):
                     break
                 g, q, status, last = item
-                ch = self.characters[g]
-                x = forward_kinematics(ch, q)
-                for i in range(len(q)):
-                    for b, per_status in enumerate(meshes[g]):
-                        if per_status is None:
-                            continue
-                        key = (g, i, b)
-                        mesh = per_status.get(int(status[i]), per_status[0])
-                        node = nodes.get(key)
-                        if node is not None and node.mesh is not mesh:
-                            scene.remove_node(node)
-                            node = None
-                        if node is None:
-                            node = nodes[key] = scene.add(mesh)
-                        scene.set_pose(node, pose(x[i, b]))
+                x = forward_kinematics(self.characters[g], q)
+                T = np.tile(np.eye(4), x.shape[:2] + (1, 1))  # [N, nbody, 4, 4]
+                T[..., :3, :3], T[..., :3, 3] = matrix(x[..., 3:]), x[..., :3]
+                for node in nodes.pop(g, []):
+                    scene.remove_node(node)
+                status = np.where(np.isin(status, list(materials)), status, 0)
+                mine = nodes[g] = []
+                for b, shape in enumerate(shapes[g]):
+                    if shape is None:
+                        continue
+                    for k in np.unique(status):
+                        prim = pyrender.Primitive(positions=shape[0], normals=shape[1], indices=shape[2],
+                                                  material=materials[int(k)], poses=T[status == k, b])
+                        mine.append(scene.add(pyrender.Mesh([prim])))
                 if not last:
                     continue
                 color, _ = renderer.render(scene)
