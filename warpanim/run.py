@@ -15,7 +15,6 @@ import time
 
 import numpy as np
 
-from .character import load_character
 from .result import Result
 from .rotations import about_z, qmul
 from .scene import Scene, load_scene
@@ -76,8 +75,7 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
     t0 = time.perf_counter()
     sims, scheds = [], []
     for g in scene.groups:
-        ch = load_character(g.model)
-        ch = dataclasses.replace(ch, gravity=np.asarray(scene.gravity, float), _device_models={})
+        ch = dataclasses.replace(g.character, gravity=np.asarray(scene.gravity, float), _device_models={})
         var = {k: v for k, v in g.variation.items() if v is not None}
         if var:
             ch = ch.with_variants(**var)
@@ -111,11 +109,11 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
                 else:
                     sim.step(n)
             if preview is not None:
-                frames = [s.frames()[1][fed:] for s in sims]
+                frames = [s.frames(fed)[1] for s in sims]
+                status = [sc.status if sc is not None else np.where(s.status == 0, 0, 3) for s, sc in zip(sims, scheds)]
                 for f in range(len(frames[0])):
-                    for gi, (sim, sched) in enumerate(zip(sims, scheds)):
-                        status = sched.status if sched is not None else np.where(sim.status == 0, 0, 3)
-                        preview.feed(gi, frames[gi][f], status, last_group=gi == len(sims) - 1)
+                    for gi in range(len(sims)):
+                        preview.feed(gi, frames[gi][f], status[gi], last_group=gi == len(sims) - 1)
                 fed += len(frames[0])
             if progress:
                 rate = (k + n) * total / steps / max(time.perf_counter() - t0, 1e-9)
@@ -129,16 +127,9 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
         raise
     results, reasons = [], {}
     for g, sim, sched in zip(scene.groups, sims, scheds):
-        res = Result.from_simulation(sim, sched, name=g.name)
-        if sched is None:  # no script: an instance is done if it did not fail
-            res.status = np.where(sim.status == 0, 1, 3).astype(np.int8)
-        else:
-            why = {}
-            for i in np.nonzero(res.status >= 2)[0]:
-                key = sched.why(int(i)).split(" at t = ")[0]
-                why[key] = why.get(key, 0) + 1
-            reasons[g.name] = why
-        results.append(res)
+        results.append(Result.from_simulation(sim, sched, name=g.name))  # no script: done unless broken
+        if sched is not None:
+            reasons[g.name] = sched.reasons()
     written = _write(scene, results)
     if preview is not None:
         preview.close()

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import pathlib
+import re
 import tomllib
 
 import numpy as np
@@ -36,6 +37,7 @@ class SceneError(ValueError):
 class CharacterGroup:
     name: str
     model: str  # built-in name or resolved MJCF path
+    character: object  # the model as loaded (Character), before variation
     count: int
     offsets: np.ndarray  # [count, 3] root positions added to the rest pose, m
     heading: np.ndarray  # [count] yaw, rad
@@ -82,7 +84,6 @@ class _Checker:
         """The line of a key such as "characters[1].variation.body_scale": after the header of
         its table (the second [[characters]]), the first line that sets its last part, else the
         nearest enclosing part."""
-        import re
         parts = [re.sub(r"\[\d+\]$", "", x) for x in key.split(".")]
         m = re.match(r"(\w+)\[(\d+)\]", key)
         start = 0
@@ -225,8 +226,8 @@ def load_scene(path, instances: int | None = None, seed: int = 0) -> Scene:
 
 def _load(path: pathlib.Path, instances, seed) -> Scene:
     from .character import CharacterError, load_character
+    from .compound import as_compound
     from .movement import MovementError
-    from .movement_file import load_movement
     from .params import ParamError
     from .simulation import ContactParams
 
@@ -327,7 +328,6 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
             try:
                 movement = _script_movement(script, path, f"{key}.script")
                 if ch is not None:
-                    from .compound import as_compound
                     for node in as_compound(movement).nodes:
                         node.movement.check(ch)
             except (MovementError, ParamError) as e:
@@ -336,7 +336,6 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
         if ps and movement is None:
             c.add(f"{key}.script.params", "parameters need a movement")
         elif movement is not None:
-            from .compound import as_compound
             known = as_compound(movement).param_dict
             for pname, spec in c.table(ps, f"{key}.script.params", set(known)).items():
                 if pname not in known:
@@ -348,7 +347,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
                     params[pname] = p.resolve(v, count)
                 except ParamError as e:
                     c.add(f"{key}.script.params.{pname}", str(e))
-        groups.append(CharacterGroup(name, model_path, count, offsets, heading, variation, movement, params))
+        groups.append(CharacterGroup(name, model_path, ch, count, offsets, heading, variation, movement, params))
 
     pushes = []
     for j, pu in enumerate(data.get("push", [])):
@@ -360,12 +359,9 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
             c.add(f"{key}.characters", f"names no character group (groups: {', '.join(names) or 'none'})")
             continue
         body = str(pu.get("body", "torso"))
-        try:
-            bodies = load_character(grp.model).body_names
-            if body not in bodies:
-                c.add(f"{key}.body", f"'{body}' is not a body of '{grp.model}' (bodies: {', '.join(bodies)})")
-        except CharacterError:
-            pass
+        if grp.character is not None and body not in grp.character.body_names:
+            c.add(f"{key}.body", f"'{body}' is not a body of '{grp.model}' "
+                  f"(bodies: {', '.join(grp.character.body_names)})")
         force = c.number(pu, "force", key, 100.0, lo=0)
         d = pu.get("direction", [1.0, 0.0, 0.0])
         if d == "random":

@@ -321,18 +321,29 @@ class Scheduler:
 
     def why(self, i: int) -> str:
         """Why instance i stopped ("" while it runs or once it is done)."""
-        e = self.events
-        e = e[(e["instance"] == i) & np.isin(e["kind"], [EVENT_KINDS.index("fail"), EVENT_KINDS.index("broken")])]
-        if not len(e):
-            return ""
-        t = e["time"][0]
-        if EVENT_KINDS[e["kind"][0]] == "broken":
-            return f"non-finite or runaway state at t = {t:.3f} s (frozen)"
-        node = self.movement.nodes[e["node"][0]]
-        role = "initial" if self._fail_initial[i] else "intermediate"
-        cond = node.movement.initial if role == "initial" else node.movement.intermediate
-        return f"movement '{node.path}': {role} condition {cond} failed at t = {t:.3f} s"
+        e = self._stops()
+        e = e[e["instance"] == i]
+        return f"{self._reason(e[0])} at t = {e['time'][0]:.3f} s" if len(e) else ""
 
+    def reasons(self) -> dict[str, int]:
+        """How many instances stopped for each reason."""
+        out: dict[str, int] = {}
+        for ev in self._stops():
+            key = self._reason(ev)
+            out[key] = out.get(key, 0) + 1
+        return out
+
+    def _stops(self) -> np.ndarray:
+        e = self.events
+        return e[np.isin(e["kind"], [EVENT_KINDS.index("fail"), EVENT_KINDS.index("broken")])]
+
+    def _reason(self, ev) -> str:
+        if EVENT_KINDS[ev["kind"]] == "broken":
+            return "non-finite or runaway state (frozen)"
+        node = self.movement.nodes[ev["node"]]
+        role = "initial" if self._fail_initial[ev["instance"]] else "intermediate"
+        cond = node.movement.initial if role == "initial" else node.movement.intermediate
+        return f"movement '{node.path}': {role} condition {cond} failed"
 
     def status_names(self) -> np.ndarray:
         return np.array(STATUS_NAMES)[self.status]

@@ -297,12 +297,18 @@ class Simulation:
             self._frame_steps += [k for k, _ in slots]
         self.steps += n
 
-    def frames(self) -> tuple[np.ndarray, np.ndarray]:
-        """Recorded output frames: times [F] (s, k / fps) and q [F, N, nq]. Frame k holds the
-        state at the step nearest to k / fps (within dt / 2); frame 0 the state before the first step."""
-        if not self._frames:
+    def frames(self, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Recorded output frames from frame ``start`` on: times [F] (s, k / fps) and q [F, N, nq].
+        Frame k holds the state at the step nearest to k / fps (within dt / 2); frame 0 the
+        state before the first step. Only the chunks holding those frames are copied."""
+        parts, first = [], 0
+        for chunk in self._frames:
+            if first + chunk.shape[0] > start:
+                parts.append(chunk.numpy()[max(start - first, 0):])
+            first += chunk.shape[0]
+        if not parts:
             return np.zeros(0), np.zeros((0, self.n, self.ch.nq), np.float32)
-        return np.array(self._frame_steps) / self.fps, np.concatenate([f.numpy() for f in self._frames])
+        return np.array(self._frame_steps[start:]) / self.fps, np.concatenate(parts)
 
     # ---------------------------------------------------------------------------- read-outs
 
