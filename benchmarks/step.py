@@ -31,7 +31,7 @@ def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None):
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
     t = timeit(lambda: sim.step(steps), sync) / steps
     failed = int((sim.status != 0).sum())
-    return t, dt, failed
+    return t, dt, failed, sim.block_dim
 
 
 def bench_mujoco_warp(mjm, n, dev, steps):
@@ -82,19 +82,19 @@ def main(argv=None):
     models = [("warpanim humanoid", "humanoid")]
     if mjwarp_humanoid() and not args.only_ours:
         models.append(("MuJoCo Warp humanoid", str(mjwarp_humanoid())))
-    lines = ["| model | N | warpanim ns / char-step | warpanim char-s / s | failed | MuJoCo Warp ns / char-step "
+    lines = ["| model | N | threads / block | warpanim ns / char-step | warpanim char-s / s | failed | MuJoCo Warp ns / char-step "
              "| MuJoCo Warp char-s / s | warpanim / MuJoCo Warp (char-s / s) | MuJoCo CPU char-s / s (1 thread) |",
-             "|" + "---|" * 9]
+             "|" + "---|" * 10]
     for label, src in models:
         ch = wa.load_character(src)
         mjm = mujoco.MjModel.from_xml_path(ch.source)
         cpu_t, cpu_dt = bench_mujoco_cpu(mjm)
         for n in sizes:
-            t, dt, failed = bench_warpanim(ch, n, dev, args.steps)
+            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps)
             mw = bench_mujoco_warp(mjm, n, dev, args.steps) if cuda else None
             ours = n * dt / t
             theirs = n * mw[1] / mw[0] if mw else None
-            row = (f"| {label} | {n} | {t / n * 1e9:,.1f} | {ours:,.0f} | {failed} | "
+            row = (f"| {label} | {n} | {block if cuda else 'n/a'} | {t / n * 1e9:,.1f} | {ours:,.0f} | {failed} | "
                    + (f"{mw[0] / n * 1e9:,.1f} | {theirs:,.0f} | {ours / theirs:.2f}" if mw else "n/a | n/a | n/a")
                    + f" | {cpu_dt / cpu_t:,.0f} |")
             lines.append(row)

@@ -393,3 +393,14 @@ def test_scaled_variants_stand_on_the_ground(humanoid, device):
     sim.step(1000)
     assert np.all(sim.status == 0)
     np.testing.assert_allclose(sim.q[:, 2], humanoid.rest_pose()[0, 2] * np.array([0.85, 1.15]), atol=5e-3)
+
+
+@pytest.mark.parametrize("n, sms, block", [(8192, 132, 32), (16896, 132, 128), (65536, 132, 256),
+                                           (100, 132, 32), (8192, 16, 256)])
+def test_default_block_dim_gives_every_sm_a_block(monkeypatch, n, sms, block):
+    import types
+
+    from warpanim import simulation
+    monkeypatch.setattr(simulation.wp, "get_device", lambda d=None: types.SimpleNamespace(sm_count=sms))
+    assert simulation.default_block_dim(n, "cuda:0") == block
+    assert simulation.default_block_dim(n, "cuda:0") * sms <= max(n, 32 * sms)

@@ -59,6 +59,18 @@ class ContactParams:
                 raise ValueError(f"contact box {j} must be (center, half sizes > 0[, quat wxyz])")
 
 
+def default_block_dim(n: int, device) -> int:
+    """CUDA threads per block for a one-thread-per-instance kernel over n instances: the largest of
+    256, 128, 64, 32 that gives at least one block per SM, else 32. Few instances in large blocks
+    leave most SMs idle (at 8192 instances, 256 per block fill 32 of an H100's 132 SMs); the
+    measurements are in benchmarks/RESULTS.md (step, threads per block)."""
+    sms = max(1, getattr(wp.get_device(device), "sm_count", 0) or 1)
+    for b in (256, 128, 64):
+        if -(-n // b) >= sms:
+            return b
+    return 32
+
+
 class Simulation:
     """N instances of one character on one device (see module docstring); instance i starts in
     the rest pose of variant i % V, at rest.
@@ -66,7 +78,8 @@ class Simulation:
     preview: the re-interpolation horizon H (s). fps: output frames per second (None: none).
     max_keys: the most keys a DOF's ideal trajectory holds at once. max_pushes: the most
     pushes an instance holds. block_dim: CUDA threads per block of the step (one thread per
-    instance).
+    instance); by default the largest of 256, 128, 64, 32 that still gives every SM of the card
+    a block (see ``default_block_dim``).
     """
 
     def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
@@ -81,7 +94,7 @@ class Simulation:
         self.ch, self.n, self.dt, self.preview = ch, int(num_instances), float(dt), float(preview)
         self.device = resolve_device(device)
         self.max_keys, self.max_pushes = int(max_keys), int(max_pushes)
-        self.block_dim = 256 if block_dim is None else int(block_dim)  # CUDA threads per block (Warp's default)
+        self.block_dim = default_block_dim(self.n, self.device) if block_dim is None else int(block_dim)
         if fps is not None and not 0 < fps <= 1.0 / dt:
             raise ValueError(f"fps must be in (0, 1/dt = {1.0 / dt:g}], got {fps}")
         self.fps = None if fps is None else float(fps)
