@@ -28,7 +28,7 @@ import warp as wp
 
 @wp.struct
 class Muscles:
-    """Per-DOF muscle parameters (peaks per variant [V, nv]; others [nv])."""
+    """Per-DOF muscle parameters (peaks and relax_k per variant [V, nv]; others [nv])."""
 
     peak_pos: wp.array2d(dtype=float)
     peak_neg: wp.array2d(dtype=float)
@@ -38,7 +38,7 @@ class Muscles:
     vmax: wp.array(dtype=float)
     rise: wp.array(dtype=float)
     fall: wp.array(dtype=float)
-    relax_k: wp.array(dtype=float)
+    relax_k: wp.array2d(dtype=float)
     relax_margin: wp.array(dtype=float)
     relax_scale: wp.array(dtype=float)
     lower: wp.array(dtype=float)
@@ -65,7 +65,7 @@ def force_velocity(mu: Muscles, k: int, v_short: float):
 
 
 @wp.func
-def relax(mu: Muscles, k: int, p: float, muscle: int):
+def relax(mu: Muscles, v: int, k: int, p: float, muscle: int):
     """RelaxF of muscle 0 (>= 0, near the lower limit) or 1 (<= 0, near the upper limit).
 
     Exponential from relax_margin inside the limit to 2.5 relax_scale past it, then linear
@@ -82,9 +82,9 @@ def relax(mu: Muscles, k: int, p: float, muscle: int):
     r = float(0.0)
     if x > xc:
         e = wp.exp(xc / s)
-        r = mu.relax_k[k] * (e - 1.0 + e * (x - xc) / s)
+        r = mu.relax_k[v, k] * (e - 1.0 + e * (x - xc) / s)
     elif x > 0.0:
-        r = mu.relax_k[k] * (wp.exp(x / s) - 1.0)
+        r = mu.relax_k[v, k] * (wp.exp(x / s) - 1.0)
     return sign * r
 
 
@@ -102,7 +102,7 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
         sign = -1.0
         peak = mu.peak_neg[v, k]
     passive = 1 - active
-    relax_force = relax(mu, k, p, 0) + relax(mu, k, p, 1)
+    relax_force = relax(mu, v, k, p, 0) + relax(mu, v, k, p, 1)
     cap = peak * force_length(mu, k, p) * force_velocity(mu, k, sign * vel)
     target = float(0.0)
     if cap > 0.0:

@@ -11,7 +11,8 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
 2'. kinematics, support points and contact forces of the new state (for conditions and the next step);
 6. re-interpolation: the next step's qdd_cmd from the actual p, p', p'' and the ideal at t + H;
 7. intermediate and final conditions of the running movements, on the new state, latched;
-8. recording of q into the output frame, where this step ends on one.
+8. recording of q into the output frame, where this step ends on one;
+and the outcomes of the take (kernels/outcomes.py): muscle use and work, centre-of-mass statistics.
 Instances are independent: a failed one (non-finite or runaway state: status 1; a failed
 condition: status 2) is frozen at its last state and flagged, and no other instance reads
 anything of it.
@@ -24,6 +25,7 @@ from .contact import Contact, contact_forces
 from .dynamics import FREE, Data, Model, accelerations, com_velocity, hybrid, kinematics
 from .integrate import integrate
 from .muscles import Muscles, muscle_pair
+from .outcomes import outcomes_com, outcomes_muscles, outcomes_start
 from .splines import reinterp_acc, spline_eval
 
 RUNAWAY_SPEED = wp.constant(200.0)  # rad/s or m/s: no character moves a DOF this fast unless it blew up
@@ -55,6 +57,7 @@ class State:
     push_force: wp.array2d(dtype=wp.vec3)  # [N, P] N, world, at the body's CoM
     push_start: wp.array2d(dtype=float)  # [N, P] s
     push_end: wp.array2d(dtype=float)  # [N, P] s
+    outcomes: wp.array2d(dtype=float)  # [N, NOUT] accumulated since set_state (kernels/outcomes.py)
 
 
 @wp.func
@@ -78,8 +81,10 @@ def sense(m: Model, c: Contact, st: State, d: Data, i: int):
 
 @wp.kernel
 def sense_kernel(m: Model, c: Contact, st: State, d: Data):
-    """What a step expects to find for the current state; after set_state."""
-    sense(m, c, st, d, wp.tid())
+    """What a step expects to find for the current state, and a new take of the outcomes; after set_state."""
+    i = wp.tid()
+    sense(m, c, st, d, i)
+    outcomes_start(m, d, i, st.outcomes)
 
 
 @wp.func
@@ -131,6 +136,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
         st.status[i] = 1
         record(st, i, frames, slot)
         return
+    outcomes_muscles(m, i, st.qd, st.tau, st.strain, dt, st.outcomes)
     integrate(m, i, st.q, st.qd, st.qdd, dt)
     n = st.nstep[i] + 1
     st.nstep[i] = n
@@ -138,6 +144,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     st.t[i] = t
     # 2'. the new state's kinematics and contacts
     sense(m, c, st, d, i)
+    outcomes_com(m, d, i, st.outcomes)
     # 6. re-interpolation toward the ideal state at t + H
     for k in range(m.nv):
         j = m.dof_jnt[k]

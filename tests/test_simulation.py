@@ -57,7 +57,7 @@ def test_weak_arm_lags_and_sags_within_its_limits(arm, device):
     xs = np.abs(v) / t["vmax"][0]
     fv_max = np.where(xs < 1, np.maximum((1 - xs) / (1 + xs / 0.25), 1.5 - 0.5 * (1 - xs) / (1 + 7.56 * xs / 0.25)),
                       1.5)
-    relax_max = 2 * t["relax_stiffness"][0]  # both elastic elements, each at most its limit value
+    relax_max = 2 * t["relax_stiffness"][0, 0]  # both elastic elements, each at most its limit value
     assert np.all(np.abs(tau) <= 8 * fl * np.maximum(fv_max, 1.0) + relax_max + 1e-3)
     assert np.abs(tau).max() > 4.0  # it did pull
     # strain stays in [0, 1] and never changes faster than StrainSpd
@@ -76,8 +76,8 @@ def _curves(ch, p, v, device):
         i = wp.tid()
         out[i, 0] = force_length(mu, 0, p[i])
         out[i, 1] = force_velocity(mu, 0, v[i])
-        out[i, 2] = relax(mu, 0, p[i], 0)
-        out[i, 3] = relax(mu, 0, p[i], 1)
+        out[i, 2] = relax(mu, 0, 0, p[i], 0)
+        out[i, 3] = relax(mu, 0, 0, p[i], 1)
 
     out = wp.zeros((len(p), 4), dtype=float, device=device)
     wp.launch(k, dim=len(p), inputs=[mu, wp.array(p.astype(np.float32), device=device),
@@ -100,7 +100,7 @@ def test_muscle_curves(arm, device):
     c = _curves(arm, p, np.zeros(len(p)), device)
     assert c[0, 0] == pytest.approx(1.0) and c[1, 0] == pytest.approx(0.5) and c[2, 0] == pytest.approx(0.5)
     assert c[0, 2] == 0 and c[0, 3] == 0  # no passive torque mid-range
-    np.testing.assert_allclose(c[1, 2], t["relax_stiffness"][0], rtol=1e-5)  # at the limit
+    np.testing.assert_allclose(c[1, 2], t["relax_stiffness"][0, 0], rtol=1e-5)  # at the limit
     assert c[3, 2] > 10 * c[1, 2] and c[5, 3] < c[4, 3] < c[2, 3] < 0  # stiffening past the limits
 
 
@@ -383,7 +383,7 @@ def test_muscle_table_overrides(tmp_path):
     (tmp_path / "arm.xml").write_text(ARM)
     (tmp_path / "arm.muscles.toml").write_text('[dof."shoulder"]\nvmax = 3.0\noptimum = 0.5\nrelax_stiffness = 7\n')
     t = muscle_table(wa.load_character(tmp_path / "arm.xml"))
-    assert (t["vmax"][0], t["optimum"][0], t["relax_stiffness"][0]) == (3.0, 0.5, 7.0)
+    assert (t["vmax"][0], t["optimum"][0], t["relax_stiffness"][0, 0]) == (3.0, 0.5, 7.0)
 
 
 def test_scaled_variants_stand_on_the_ground(humanoid, device):
@@ -404,3 +404,63 @@ def test_default_block_dim_gives_every_sm_a_block(monkeypatch, n, sms, block):
     monkeypatch.setattr(simulation.wp, "get_device", lambda d=None: types.SimpleNamespace(sm_count=sms))
     assert simulation.default_block_dim(n, "cuda:0") == block
     assert simulation.default_block_dim(n, "cuda:0") * sms <= max(n, 32 * sms)
+
+
+def test_outcomes_against_per_step_reference(humanoid, device):
+    """Outcomes accumulated on the device against the same quantities read back every step
+    (muscle use and work) and against MuJoCo's centre of mass (mj_kinematics / mj_comPos)."""
+    import mujoco
+    n = 3
+    sim = wa.Simulation(humanoid, n, dt=1e-3, device=device)
+    sim.set_keys("knee_flex_l", [0.15, 0.3], np.tile([0.6, 0.1], (n, 1)))
+    sim.push("torso", np.array([[0, 0, 0], [120.0, 0, 0], [0, -80.0, 0]]), start=0.05, duration=[0.1, 0.1, 0.2])
+    mjm = humanoid.mj_model
+    mjd = mujoco.MjData(mjm)
+
+    def com(qs):
+        out = []
+        for q in qs.astype(float):
+            mjd.qpos[:] = q
+            mujoco.mj_kinematics(mjm, mjd)
+            mujoco.mj_comPos(mjm, mjd)
+            out.append(mjd.subtree_com[0].copy())
+        return out
+    work, peak, use, comz = np.zeros(n), np.zeros(n), np.zeros(n), [com(sim.q)]
+    for _ in range(300):
+        qd0 = sim.qd.astype(float)
+        sim.step(1)
+        work += np.abs(sim.tau.astype(float) * qd0).sum(1) * 1e-3
+        s = sim.strain.max(2)[:, 6:]  # the actuated DOFs (after the free root's 6)
+        peak, use = np.maximum(peak, s.max(1)), use + s.mean(1)
+        comz.append(com(sim.q))
+    comz = np.array(comz)  # [1 + steps, n, 3]
+    o = sim.outcomes()
+    np.testing.assert_allclose(o["work"], work, rtol=1e-4)
+    np.testing.assert_allclose(o["muscle_peak"], peak, rtol=1e-6)
+    np.testing.assert_allclose(o["muscle_mean"], use / 300, rtol=1e-4)
+    np.testing.assert_allclose(o["com_height_final"], comz[-1, :, 2], atol=2e-5)
+    np.testing.assert_allclose(o["com_height_min"], comz[:, :, 2].min(0), atol=2e-5)
+    np.testing.assert_allclose(o["com_height_max"], comz[:, :, 2].max(0), atol=2e-5)
+    np.testing.assert_allclose(o["com_height_mean"], comz[1:, :, 2].mean(0), atol=2e-5)
+    path = np.hypot(*np.diff(comz[:, :, :2], axis=0).transpose(2, 0, 1)).sum(0)
+    np.testing.assert_allclose(o["path_length"], path, rtol=1e-3, atol=2e-5)
+    assert o["distance"][1] > 0.01 and o["distance"][2] > 0.01  # pushed ones moved
+    assert np.all(o["distance"] <= o["path_length"] + 1e-5)
+    assert np.all(o["muscle_peak"] > 0) and np.all(o["work"] > 0)
+
+
+def test_an_instance_does_not_depend_on_the_other_variants(humanoid, device):
+    """Variant k's muscles, passive ones included, are its own: the same variant alone or
+    beside others gives the same motion, bit for bit."""
+    def run(strength, scale):
+        ch = humanoid.with_variants(strength_scale=strength, body_scale=scale)
+        sim = wa.Simulation(ch, len(strength), dt=1e-3, device=device)
+        sim.set_keys("knee_flex_l", [0.2, 0.4], np.tile([1.2, 0.2], (len(strength), 1)))
+        sim.set_keys("hip_flex_r", [0.3], np.tile([-0.6], (len(strength), 1)))  # toward its limit
+        sim.step(300)
+        return sim.q, muscle_table(ch)["relax_stiffness"]
+    both, k2 = run([0.5, 2.0], [1.1, 0.9])
+    alone, k1 = run([2.0], [0.9])
+    np.testing.assert_array_equal(both[1], alone[0])
+    np.testing.assert_array_equal(k2[1], k1[0])
+    assert np.all(k2[1] >= k2[0]) and np.any(k2[1] > k2[0])

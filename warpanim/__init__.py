@@ -20,6 +20,8 @@ from .run import run
 from .scene import Scene, SceneError, load_scene
 from .scheduler import Scheduler
 from .simulation import ContactParams, Simulation
+from .sweep import sweep
+from .sweep_spec import SweepError, SweepSpec, parse_sweep
 
 
 def export_bvh(result, path, instance: int = 0):
@@ -36,6 +38,6 @@ def export_usd(results, path, contact=None):
 
 __all__ = ["All", "Any", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
            "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not",
-           "Param", "ParamError", "Part", "Result", "Scene", "SceneError", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support",
-           "dynamics", "export_bvh", "export_usd", "load_character", "load_movement", "load_scene", "run"]
+           "Param", "ParamError", "Part", "Result", "Scene", "SceneError", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support", "SweepError", "SweepSpec",
+           "dynamics", "export_bvh", "export_usd", "load_character", "load_movement", "load_scene", "parse_sweep", "run", "sweep"]
 __version__ = "0.1.0"

@@ -49,6 +49,29 @@ def main(argv=None) -> int:
     exp.add_argument("--usd", default=None, help="stage to write (.usd, .usda, .usdc)")
     exp.add_argument("--bvh", default=None, help="BVH to write")
     exp.add_argument("--instance", type=int, default=0, help="instance for --bvh (default 0)")
+    sw = sub.add_parser("sweep", help="run a scene over a parameter space; write an outcome table and a plot",
+                        description="Run one character group of a scene over a parameter space (the scene's "
+                        "[sweep] table and --param options; docs/sweeps.md): one instance per variant and "
+                        "replicate, in batches that fit the device. Writes OUT/outcomes.parquet (or .csv without "
+                        "pyarrow), OUT/summary.png and prints a summary. An interrupted sweep resumes from the "
+                        "batches already in OUT. Exit status: 0 done, 2 invalid scene or sweep.")
+    sw.add_argument("scene", help="scene file (TOML)")
+    sw.add_argument("--param", action="append", default=[], metavar="KEY=SPEC",
+                    help="a swept key and its values: lo:hi (random, lhs), lo:hi:steps (grid) or a,b,c; KEY is "
+                    "params.NAME, variation.body_scale|mass_scale|strength_scale or push.force|yaw|at|duration")
+    sw.add_argument("--method", choices=["grid", "random", "lhs"], default=None, help="default: the scene's, else grid")
+    sw.add_argument("--samples", type=int, default=None, help="variants for random and lhs (default 64)")
+    sw.add_argument("--replicates", type=int, default=None, help="runs per variant (default 1)")
+    sw.add_argument("--seed", type=int, default=None, help="seed of the design (default 0)")
+    sw.add_argument("--group", default=None, help="the character group swept (default: the first)")
+    sw.add_argument("--batch", type=int, default=None, help="instances per batch (default: as many as fit)")
+    sw.add_argument("--out", default=None, help="output folder (default out/<scene>_sweep)")
+    sw.add_argument("--backend", choices=["local", "ray"], default="local")
+    sw.add_argument("--devices", default=None, help="local backend: comma-separated Warp devices, e.g. "
+                    "cuda:0,cuda:1 (default: the default device)")
+    sw.add_argument("--workers", type=int, default=None, help="ray: actors (default one per GPU, else per CPU)")
+    sw.add_argument("--ray-address", default=None, help="ray: the cluster to join (default: start a local one)")
+    sw.add_argument("--quiet", action="store_true", help="no progress lines")
     chk = sub.add_parser("check", help="check the dynamics: passive humanoids in free fall against physics",
                          description="Simulate passive humanoids tumbling in free fall on the device and check "
                          "centre-of-mass motion and angular momentum against MuJoCo.")
@@ -64,6 +87,8 @@ def main(argv=None) -> int:
         return _motions(args, p)
     if args.command == "export":
         return _export(args)
+    if args.command == "sweep":
+        return _sweep(args)
     if args.instances < 1 or args.duration <= 0 or args.dt <= 0:
         p.error("--instances must be >= 1, --duration and --dt > 0")
     from .check import run_check
@@ -133,6 +158,37 @@ def _motions(args, parser) -> int:
         for role in ("initial", "intermediate", "final"):
             c = m.final_condition if role == "final" else getattr(m, role)
             print(f"{role} condition: {c if c is not None else 'none'}")
+    return 0
+
+
+def _sweep(args) -> int:
+    from .scene import SceneError, load_scene
+    from .sweep import sweep
+    from .sweep_spec import SweepError, parse_sweep
+    try:
+        scene = load_scene(args.scene)
+        overrides = {}
+        for item in args.param:
+            key, eq, spec = item.partition("=")
+            if not eq or not key or not spec:
+                raise SweepError(f"--param {item}: must be KEY=SPEC, e.g. params.depth=0.1:0.4:4")
+            overrides[key.strip()] = spec.strip()
+        spec = parse_sweep(scene.sweep or {}, f"{args.scene}: sweep", overrides, method=args.method,
+                           samples=args.samples, seed=args.seed, replicates=args.replicates, group=args.group,
+                           batch=args.batch)
+        out_dir = pathlib.Path(args.out or f"out/{scene.name}_sweep")
+        devices = args.devices.split(",") if args.devices else None
+        res = sweep(args.scene, spec, out_dir, backend=args.backend, devices=devices, workers=args.workers,
+                    progress=not args.quiet, ray_address=args.ray_address)
+    except SceneError as e:
+        print("\n".join(e.problems), file=sys.stderr)
+        return 2
+    except SweepError as e:
+        print(str(e), file=sys.stderr)
+        return 2
+    print("\n".join(res.summary()))
+    print(f"{res.table['status'].size:,} rows in {res.wall_s:.1f} s ({res.ran_batches} of {res.batches} batches of "
+          f"{res.batch_size:,} run now); wrote {res.path}" + (f", {res.plot}" if res.plot else ""))
     return 0
 
 

@@ -12,7 +12,7 @@ refine them in a table beside its MJCF, ``<name>.muscles.toml``:
 Keys (unit): ``vmax`` (rad/s), ``rise`` and ``fall`` (1/s: strain change per second),
 ``optimum`` (rad: where StrainF peaks; default mid-range), ``width`` (rad: where it has fallen
 to half; default half the range), ``floor`` (StrainF's lowest fraction), ``relax_stiffness``
-(N m at the joint limit; default 5 % of the larger peak, at least 5 N m), ``relax_margin`` (rad inside the
+(N m at the joint limit; default 5 % of the larger peak of each variant, at least 5 N m), ``relax_margin`` (rad inside the
 limit where RelaxF starts), ``relax_scale`` (rad: e-folding of its exponential rise).
 
 Defaults: vmax 12 rad/s (maximal joint angular velocities of 10-20 rad/s in adults); rise
@@ -41,12 +41,13 @@ class MuscleTableError(ValueError):
 
 
 def muscle_table(ch) -> dict[str, np.ndarray]:
-    """Per-DOF parameters [nv] (and the peaks [V, nv]) of the character's muscle pairs."""
+    """Per-DOF parameters [nv] (the peaks and relax_stiffness [V, nv], per variant) of the
+    character's muscle pairs."""
     nv = ch.nv
     lo, hi = ch.dof_range[:, 0].copy(), ch.dof_range[:, 1].copy()
     unlimited = ~np.isfinite(lo) | ~np.isfinite(hi)
     lo[unlimited], hi[unlimited] = -UNLIMITED_RANGE, UNLIMITED_RANGE
-    peak = np.maximum(ch.strength_pos[0], ch.strength_neg[0])
+    peak = np.maximum(ch.strength_pos, ch.strength_neg)  # [V, nv]: each variant's own
     t = {k: np.full(nv, v) for k, v in DEFAULTS.items()}
     t.update(optimum=(lo + hi) / 2, width=np.maximum((hi - lo) / 2, 1e-3),
              relax_stiffness=np.maximum(0.05 * peak, PASSIVE_FLOOR), lower=lo, upper=hi)
@@ -82,7 +83,7 @@ def _apply_file(t, path, dof_names):
                 raise MuscleTableError(f"{path}: [{where}] unknown key '{key}'{hint}")
             if not isinstance(value, (int, float)) or isinstance(value, bool):
                 raise MuscleTableError(f"{path}: [{where}] {key} must be a number, got {value!r}")
-            t[key][idx] = float(value)
+            t[key][..., idx] = float(value)
 
 
 def make_muscles(ch, device):

@@ -75,20 +75,9 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
     t0 = time.perf_counter()
     sims, scheds = [], []
     for g in scene.groups:
-        ch = dataclasses.replace(g.character, gravity=np.asarray(scene.gravity, float), _device_models={})
-        var = {k: v for k, v in g.variation.items() if v is not None}
-        if var:
-            ch = ch.with_variants(**var)
-        sim = Simulation(ch, g.count, dt=scene.dt, device=device, fps=scene.fps, contact=scene.contact)
-        q = sim.q.copy()
-        if ch.free_root:
-            q[:, 3:7] = qmul(about_z(g.heading), q[:, 3:7])
-            q[:, :3] += g.offsets
-        sim.set_state(q, np.zeros((g.count, ch.nv)))
-        for p in [p for p in scene.pushes if p.group == g.name]:
-            sim.push(p.body, p.force, p.at, p.duration)
+        sim, sched = simulate_group(scene, g, [p for p in scene.pushes if p.group == g.name], device, scene.fps)
         sims.append(sim)
-        scheds.append(Scheduler(sim, g.movement, params=g.params, tick=scene.tick) if g.movement is not None else None)
+        scheds.append(sched)
     video = video or scene.outputs.get("video")
     preview = None
     if video is not None:
@@ -135,6 +124,26 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
         preview.close()
         written.append(pathlib.Path(video))
     return SceneRun(scene, results, time.perf_counter() - t0, written, reasons)
+
+
+def simulate_group(scene: Scene, g, pushes: list, device=None, fps=None):
+    """The Simulation of one character group (the scene's gravity, contact, dt; the group's
+    variation, placement and heading; the given pushes) and its Scheduler (None without a
+    script), ready to run."""
+    ch = dataclasses.replace(g.character, gravity=np.asarray(scene.gravity, float), _device_models={})
+    var = {k: v for k, v in g.variation.items() if v is not None}
+    if var:
+        ch = ch.with_variants(**var)
+    sim = Simulation(ch, g.count, dt=scene.dt, device=device, fps=fps, contact=scene.contact)
+    q = sim.q.copy()
+    if ch.free_root:
+        q[:, 3:7] = qmul(about_z(g.heading), q[:, 3:7])
+        q[:, :3] += g.offsets
+    sim.set_state(q, np.zeros((g.count, ch.nv)))
+    for p in pushes:
+        sim.push(p.body, p.force, p.at, p.duration)
+    sched = Scheduler(sim, g.movement, params=g.params, tick=scene.tick) if g.movement is not None else None
+    return sim, sched
 
 
 def _write(scene: Scene, results: list) -> list:

@@ -50,8 +50,8 @@ class CharacterGroup:
 class Push:
     group: str
     body: str
-    at: float
-    duration: float
+    at: float | np.ndarray  # s, or [count] (a sweep)
+    duration: float | np.ndarray  # s, or [count]
     force: np.ndarray  # [count, 3] N, world
 
 
@@ -68,6 +68,7 @@ class Scene:
     groups: list
     pushes: list
     outputs: dict
+    sweep: dict | None = None  # the [sweep] table, checked (warpanim/sweep_spec.py)
 
 
 class _Checker:
@@ -239,7 +240,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
     except tomllib.TOMLDecodeError as e:
         raise SceneError([f"{path}: not valid TOML: {e}"]) from None
     c = _Checker(path, text, seed)
-    c.table(data, "", {"version", "name", "simulation", "environment", "characters", "push", "output"})
+    c.table(data, "", {"version", "name", "simulation", "environment", "characters", "push", "output", "sweep"})
     if data.get("version") != VERSION:
         c.add("version", f"must be {VERSION} (the scene format this warpanim reads), got {data.get('version')!r}")
     sim = c.table(data.get("simulation", {}), "simulation", {"dt", "duration", "fps", "gravity", "tick"})
@@ -368,7 +369,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
             a = np.random.default_rng(c.seed(pu, key)).uniform(-np.pi, np.pi, grp.count)
             dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], 1)
         else:
-            v = c.vector(pu, "direction", key, 3)
+            v = c.vector(pu, "direction", key, 3, [1.0, 0.0, 0.0])
             if not np.linalg.norm(v) > 0:
                 c.add(f"{key}.direction", "must be a non-zero vector or \"random\"")
                 v = np.array([1.0, 0, 0])
@@ -388,10 +389,19 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
                 outputs[k] = (path.parent / v).resolve()
     if "bvh" in out:
         outputs["bvh_instance"] = c.number(out, "bvh_instance", "output", 0, lo=0, integer=True)
+    sweep = data.get("sweep")
+    if sweep is not None and not c.problems:
+        from .sweep_spec import SweepError, check_sweep, parse_sweep
+        try:
+            check_sweep(parse_sweep(sweep, "sweep") if isinstance(sweep, dict) else parse_sweep({}, "sweep"),
+                        groups, pushes)
+        except SweepError as e:
+            key, _, message = str(e).partition(": ")
+            c.add(key, message)
     if c.problems:
         raise SceneError(c.problems)
     return Scene(path, str(data.get("name", path.stem)), dt, duration, fps, gravity, tick, contact, groups,
-                 pushes, outputs)
+                 pushes, outputs, sweep)
 
 
 def _script_movement(script: dict, scene_path: pathlib.Path, key: str):

@@ -333,6 +333,30 @@ class Scheduler:
             out[key] = out.get(key, 0) + 1
         return out
 
+    def stops(self) -> dict[str, np.ndarray]:
+        """Why each instance stopped, each [N]: movement (the failed movement's path; "" for a
+        broken state, or while running or done), condition ("initial: <condition>",
+        "intermediate: <condition>", "non-finite or runaway state"; "" if it did not stop) and
+        time (s; NaN if it did not stop). Vectorised over the stop events."""
+        n = self.sim.n
+        out = {"movement": np.full(n, "", object), "condition": np.full(n, "", object), "time": np.full(n, np.nan)}
+        e = self._stops()
+        if len(e):
+            e = e[np.unique(e["instance"], return_index=True)[1]]
+            key = np.stack([e["kind"], e["node"], self._fail_initial[e["instance"]].astype(int)], 1)
+            combos, inv = np.unique(key, axis=0, return_inverse=True)
+            for c, (kind, node, initial) in enumerate(combos):
+                rows = e["instance"][inv.ravel() == c]
+                if EVENT_KINDS[kind] == "broken":
+                    out["condition"][rows] = "non-finite or runaway state"
+                    continue
+                m = self.movement.nodes[node]
+                role = "initial" if initial else "intermediate"
+                out["movement"][rows] = m.path
+                out["condition"][rows] = f"{role}: {m.movement.initial if initial else m.movement.intermediate}"
+            out["time"][e["instance"]] = e["time"]
+        return {k: v.astype(str) if v.dtype == object else v for k, v in out.items()}
+
     def _stops(self) -> np.ndarray:
         e = self.events
         return e[np.isin(e["kind"], [EVENT_KINDS.index("fail"), EVENT_KINDS.index("broken")])]

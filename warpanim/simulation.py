@@ -24,6 +24,7 @@ from .dynamics import _batch
 from .kernels.contact import Contact
 from .kernels.dynamics import make_data
 from .kernels.conditions import Programs, Slots
+from .kernels import outcomes as oc
 from .kernels.step import State, gather_state_kernel, sense_kernel, set_keys_kernel, step_kernel
 from .muscles import make_muscles
 from .splines import clamped_cubic
@@ -119,6 +120,7 @@ class Simulation:
         P = self.max_pushes
         st.push_body = wp.full((n, P), -1, dtype=int, device=dev)
         st.push_force, st.push_start, st.push_end = z((n, P), wp.vec3), z((n, P)), z((n, P))
+        st.outcomes = z((n, oc.NOUT))
         self._npush = np.zeros(n, np.int64)
         self._st = st
         self._frame_buf = z((1, 1, 1))
@@ -240,23 +242,26 @@ class Simulation:
         wp.launch(set_keys_kernel, dim=(n, len(dofs)), device=dev, inputs=[
             self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev), S])
 
-    def push(self, body: str | int, force, start: float, duration: float, instances=None):
+    def push(self, body: str | int, force, start, duration, instances=None):
         """Push a body (name or index) with force [3] or [n, 3] (N, world, at its CoM) from
-        ``start`` (s of simulated time) for ``duration`` s, on the given instances (default all
-        N). Pushes add up: each instance holds up to ``max_pushes``, past or future."""
+        ``start`` (s of simulated time; a number or [n]) for ``duration`` s (a number or [n]),
+        on the given instances (default all N). Pushes add up: each instance holds up to
+        ``max_pushes``, past or future."""
         b = self.ch.body_names.index(body) if isinstance(body, str) else int(body)
         if not 0 <= b < self.ch.nbody:
             raise ValueError(f"body {body!r} out of range 0..{self.ch.nbody - 1}")
         rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
         force = np.broadcast_to(np.asarray(force, np.float32), (len(rows), 3))
-        if not (np.isfinite(force).all() and np.isfinite(start) and duration > 0):
+        start = np.broadcast_to(np.asarray(start, float), len(rows))
+        duration = np.broadcast_to(np.asarray(duration, float), len(rows))
+        if not (np.isfinite(force).all() and np.isfinite(start).all() and np.all(duration > 0)):
             raise ValueError("push force and start must be finite and duration > 0")
         slot = self._npush[rows]
         if np.any(slot >= self.max_pushes):
             raise ValueError(f"an instance holds at most max_pushes={self.max_pushes} pushes")
         st = self._st
-        for name, values in (("push_body", b), ("push_force", force), ("push_start", float(start)),
-                             ("push_end", float(start + duration))):
+        for name, values in (("push_body", b), ("push_force", force), ("push_start", start),
+                             ("push_end", start + duration)):
             a = getattr(st, name).numpy()
             a[rows, slot] = values
             getattr(st, name).assign(a)
@@ -335,6 +340,30 @@ class Simulation:
                        doc="[N, n_support_points] which support points touch")
     status = property(lambda self: self._st.status.numpy(),
                       doc="[N] 0 running, 1 failed (non-finite or runaway; frozen), 2 stopped by a condition")
+
+    def device_bytes(self) -> int:
+        """Bytes of device memory this simulation's arrays hold (model, state, scratch, the
+        attached movement programs and slots, the frame buffer)."""
+        structs = (self._m, self._mu, self._c, self._st, self._d, self._pr, self._sl)
+        arrays = [getattr(s, k) for s in structs for k in s._cls.vars] + [self._frame_buf]
+        return sum(a.capacity for a in arrays if isinstance(a, wp.array))
+
+    def outcomes(self) -> dict[str, np.ndarray]:
+        """What each instance did since the last ``set_state`` (accumulated by every step on the
+        device), each [N]: com_height_min / _mean / _max / _final (m), distance (horizontal
+        displacement of the centre of mass, m), path_length (its horizontal path, m),
+        muscle_peak (highest strain of any muscle, in [0, 1]), muscle_mean (time mean of the
+        mean active strain over the actuated DOFs), work (muscle work, sum of |tau qd| dt, J).
+        A failed instance's values stop where it was frozen."""
+        o = self._st.outcomes.numpy().astype(float)
+        samples = np.maximum(o[:, oc.SAMPLES], 1)
+        com = o[:, oc.COM_X:oc.COM_X + 3]
+        return {"com_height_min": o[:, oc.COM_Z_MIN], "com_height_mean": np.where(
+                    o[:, oc.SAMPLES] > 0, o[:, oc.COM_Z_SUM] / samples, com[:, 2]),
+                "com_height_max": o[:, oc.COM_Z_MAX], "com_height_final": com[:, 2],
+                "distance": np.hypot(*(com[:, :2] - o[:, oc.START_X:oc.START_X + 2]).T),
+                "path_length": o[:, oc.PATH], "muscle_peak": o[:, oc.USE_PEAK],
+                "muscle_mean": o[:, oc.USE_SUM] / samples, "work": o[:, oc.WORK]}
 
     @property
     def time(self) -> float:
