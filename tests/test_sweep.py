@@ -205,3 +205,13 @@ def test_ray_matches_local_and_survives_a_killed_worker(scene, tmp_path, ray_clu
     assert res.ran_batches == 4 and len(list((tmp_path / "ray" / "batches").iterdir())) == 4
     for k in local:
         np.testing.assert_array_equal(res.table[k], local[k])  # every row once, bit for bit
+
+
+def test_several_devices_give_the_same_table(scene, tmp_path):
+    """The multi-device path (one thread per device entry; here the CPU device twice, as on a
+    host with two GPUs) gathers the rows in order, bit for bit as on one device."""
+    spec = spec_of(scene, batch=2)
+    one = wa.sweep(scene, spec, tmp_path / "one", devices=["cpu"], progress=False).table
+    two = wa.sweep(scene, spec, tmp_path / "two", devices=["cpu", "cpu"], progress=False).table
+    for k in one:
+        np.testing.assert_array_equal(two[k], one[k])

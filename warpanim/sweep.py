@@ -39,7 +39,7 @@ from .sweep_spec import SweepError, SweepSpec, check_sweep, parse_sweep
 OUTCOMES = ("distance", "path_length", "com_height_min", "com_height_mean", "com_height_max", "com_height_final",
             "muscle_peak", "muscle_mean", "work")
 MEMORY_SHARE = 0.5  # of the device's free memory a batch may take
-CPU_BATCH = 1024  # most instances per batch on the CPU (Warp's CPU backend runs one thread)
+CPU_BATCH = 1024  # most instances per batch on the CPU (a kernel runs on one thread there)
 
 
 @dataclasses.dataclass
@@ -127,10 +127,10 @@ def _push_key(key: str) -> tuple[int, str]:
     return int(m.group(1) or 0), m.group(2)
 
 
-def fit_batch(plan: Plan, device=None) -> int:
+def fit_batch(plan: Plan, device=None, workers: int = 1) -> int:
     """Instances per batch: spec.batch if set, else as many as fit MEMORY_SHARE of the device's
-    free memory, from the bytes a probe simulation of this scene allocates per instance (at
-    most CPU_BATCH on the CPU)."""
+    free memory, from the bytes a probe simulation of this scene allocates per instance (on
+    the CPU at most CPU_BATCH, and few enough that each of ``workers`` threads gets a batch)."""
     import warp as wp
 
     from ._warp import resolve_device
@@ -147,14 +147,14 @@ def fit_batch(plan: Plan, device=None) -> int:
     free = dev.free_memory if dev.is_cuda else os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     n = int(MEMORY_SHARE * free / per)
     if not dev.is_cuda:
-        n = min(n, CPU_BATCH)
+        n = min(n, CPU_BATCH, -(-plan.spec.rows // max(workers, 1)))
     return max(1, min(n, plan.spec.rows))
 
 
 def sweep(scene_path, spec: SweepSpec, out_dir, backend: str = "local", devices=None, seed: int = 0,
           workers: int | None = None, progress: bool = True, out=None, ray_address=None) -> SweepResult:
     """Run a sweep into out_dir (see the module docstring): the table, the plot, the summary.
-    devices: a list of Warp devices for the local backend (default: the default device)."""
+    devices: Warp devices for the local backend, one thread each (default ``default_devices()``)."""
     out = out or sys.stderr
     t0 = time.perf_counter()
     out_dir = pathlib.Path(out_dir)
@@ -162,8 +162,8 @@ def sweep(scene_path, spec: SweepSpec, out_dir, backend: str = "local", devices=
     meta = {"scene": str(pathlib.Path(scene_path).resolve()), "seed": seed, "digest": spec.digest(),
             "spec": spec.to_dict(), "rows": spec.rows}
     done = _check_resume(out_dir, meta)
-    devices = list(devices) if devices else [None]
-    B = done["batch_size"] if done else fit_batch(plan, devices[0])
+    devices = list(devices) if devices else default_devices()
+    B = done["batch_size"] if done else fit_batch(plan, devices[0], len(devices))
     meta["batch_size"] = B
     with atomic_path(out_dir / "sweep.json") as tmp:
         tmp.write_text(json.dumps(meta, indent=1))
@@ -184,6 +184,16 @@ def sweep(scene_path, spec: SweepSpec, out_dir, backend: str = "local", devices=
     path = write_table(table, out_dir / "outcomes")
     plot = plot_summary(table, [a.key for a in spec.axes], out_dir / "summary.png")
     return SweepResult(table, path, plot, time.perf_counter() - t0, len(todo), len(starts), B)
+
+
+def default_devices() -> list[str]:
+    """The default device; on the CPU, one thread per core (Warp's CPU kernels release the GIL,
+    so threads on the CPU device run side by side)."""
+    import warp as wp
+
+    from ._warp import resolve_device
+    dev = resolve_device(None)
+    return [dev] * (os.cpu_count() or 1) if not wp.get_device(dev).is_cuda else [dev]
 
 
 def _check_resume(out_dir: pathlib.Path, meta: dict):
@@ -212,7 +222,8 @@ def save_batch(out_dir: pathlib.Path, b: int, cols: dict):
 
 
 def _run_local(plan, todo, rows_of, out_dir, devices, progress, out, t0):
-    """The batches in this process: one thread per device, each taking the next batch."""
+    """The batches in this process: one thread per entry of devices (a device may appear
+    several times), each taking the next batch."""
     lock, queue, errors, finished = threading.Lock(), list(todo), [], [0]
 
     def worker(dev):
@@ -235,6 +246,9 @@ def _run_local(plan, todo, rows_of, out_dir, devices, progress, out, t0):
     if len(devices) == 1:
         worker(devices[0])
     else:
+        import warp as wp
+        for d in set(devices):  # load every kernel module before the threads launch them
+            wp.force_load(device=d)
         threads = [threading.Thread(target=worker, args=(d,)) for d in devices]
         for t in threads:
             t.start()
