@@ -67,15 +67,19 @@ class Plan:
         self.group = check_sweep(spec, self.scene.groups, self.scene.pushes)
         self.pushes = [p for p in self.scene.pushes if p.group == self.group.name]
         self.design = spec.design()
+        # per-row values computed for the whole design at once, then sliced: a transcendental
+        # function could round differently on another slice of the same rows
+        self._yaw = {a.key: np.stack([np.cos(y), np.sin(y), np.zeros_like(y)], 1) for a in spec.axes
+                     if a.key.endswith(".yaw") for y in [np.radians(self.design[a.key].astype(float))]}
 
     def batch(self, rows: np.ndarray):
         """The group and pushes of these rows, with the swept values set."""
         g, d = self.group, self.design
         params = {k: v[rows] for k, v in g.params.items()}
         variation = {k: (v[rows] if v is not None else None) for k, v in g.variation.items()}
-        pushes = [dataclasses.replace(p, force=p.force[rows].copy(), at=np.broadcast_to(p.at, len(d["variant"]))[rows],
-                                      duration=np.broadcast_to(p.duration, len(d["variant"]))[rows])
-                  for p in self.pushes]
+        R = self.spec.rows
+        pushes = [dataclasses.replace(p, force=p.force[rows].copy(), at=np.broadcast_to(p.at, R)[rows],
+                                      duration=np.broadcast_to(p.duration, R)[rows]) for p in self.pushes]
         from .compound import as_compound
         known = as_compound(g.movement).param_dict if g.movement is not None else {}
         for a in self.spec.axes:
@@ -93,8 +97,7 @@ class Plan:
                     unit = np.divide(p.force, f[:, None], out=np.tile([1.0, 0, 0], (len(rows), 1)), where=f[:, None] > 0)
                     p.force = unit * v[:, None]
                 elif field == "yaw":
-                    a_ = np.radians(v.astype(float))
-                    p.force = f[:, None] * np.stack([np.cos(a_), np.sin(a_), np.zeros_like(a_)], 1)
+                    p.force = f[:, None] * self._yaw[key][rows]
                 else:
                     setattr(p, field, v.astype(float))
         group = dataclasses.replace(g, count=len(rows), offsets=np.repeat(g.offsets[:1], len(rows), 0),
