@@ -390,11 +390,12 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
     if "bvh" in out:
         outputs["bvh_instance"] = c.number(out, "bvh_instance", "output", 0, lo=0, integer=True)
     sweep = data.get("sweep")
-    if sweep is not None and not c.problems:
+    if sweep is not None and not isinstance(sweep, dict):
+        c.add("sweep", "must be a table (docs/sweeps.md)")
+    elif sweep is not None and not c.problems:
         from .sweep_spec import SweepError, check_sweep, parse_sweep
         try:
-            check_sweep(parse_sweep(sweep, "sweep") if isinstance(sweep, dict) else parse_sweep({}, "sweep"),
-                        groups, pushes)
+            check_sweep(parse_sweep(sweep, "sweep"), groups, pushes)
         except SweepError as e:
             key, _, message = str(e).partition(": ")
             c.add(key, message)
