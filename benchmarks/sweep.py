@@ -40,6 +40,7 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--variants", type=int, default=None, help="default 65536 on CUDA, 256 on the CPU")
     p.add_argument("--batches", default=None, help="batch sizes (default 4096,16384,65536 on CUDA, 64,256 on the CPU)")
+    p.add_argument("--no-peer", action="store_true", help="skip MuJoCo Warp (its kernels take minutes to compile)")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
@@ -68,7 +69,7 @@ def main(argv=None):
     cpu_t, cpu_dt = bench_mujoco_cpu(mjm)
     peers = [f"MuJoCo CPU (1 thread, passive, dt = {cpu_dt * 1e3:g} ms): {1 / (duration / cpu_dt * cpu_t):,.1f} "
              "variants / s"]
-    if cuda:
+    if cuda and not args.no_peer:
         mw = bench_mujoco_warp(mjm, max(batches), dev, 100)
         if mw:
             peers.append(f"MuJoCo Warp step (passive, nworld = {max(batches):,}, dt = {mw[1] * 1e3:g} ms): "
