@@ -8,7 +8,7 @@ See README.md and DESIGN.md for the conventions (MuJoCo's qpos/qvel layout, SI u
 """
 
 from . import _warp  # noqa: F401  (quiet Warp before anything compiles)
-from . import dynamics
+from . import dynamics, ik
 from .character import Character, CharacterError, load_character
 from .compound import CompoundMovement, Part, StartEnd, StartStart
 from .conditions import All, Any, Condition, ConditionError, Coordinate, Elapsed, Not, Support
@@ -39,5 +39,5 @@ def export_usd(results, path, contact=None):
 __all__ = ["All", "Any", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
            "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not",
            "Param", "ParamError", "Part", "Result", "Scene", "SceneError", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support", "SweepError", "SweepSpec",
-           "dynamics", "export_bvh", "export_usd", "load_character", "load_movement", "load_scene", "parse_sweep", "run", "sweep"]
+           "dynamics", "export_bvh", "ik", "export_usd", "load_character", "load_movement", "load_scene", "parse_sweep", "run", "sweep"]
 __version__ = "0.1.0"

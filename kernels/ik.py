@@ -1,0 +1,209 @@
+"""Batched inverse kinematics, one thread per instance: damped least squares with joint limits.
+
+Per iteration, for instance i: kinematics of q; the residual e [M] of the targets (3 rows for
+a point's world position, 3 for a body's world orientation as a rotation vector); the Jacobian
+J [M, nv] from the motion subspaces cdof (a point p on body b moves with v_k + w_k x (p - c)
+for every DOF k of b and its ancestors, c the tree origin); the step
+dq = J^T (J J^T + lambda^2 I)^-1 e over the DOFs that may move, solved again without the DOFs
+that sit at a limit and that the step pushes past it (an active set: otherwise a clamped DOF
+drags the others the wrong way), scaled to at most ``max_step``; q advanced (a free joint's
+orientation by the exponential map) and clamped to the joint ranges.
+An instance stops when every position error is below ``tol`` (m) and every orientation error
+below 10 tol (rad), or after ``iterations``.
+"""
+
+import warp as wp
+
+from .dynamics import FREE, Data, Model, kinematics
+
+
+@wp.func
+def _rotvec(r: wp.quat):
+    """Rotation vector (axis times angle, rad) of a unit quaternion (Warp xyzw), angle in [0, pi]."""
+    if r[3] < 0.0:
+        r = wp.quat(-r[0], -r[1], -r[2], -r[3])
+    s = wp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    out = wp.vec3(0.0)
+    if s > 1.0e-9:
+        out = wp.vec3(r[0], r[1], r[2]) * (2.0 * wp.atan2(s, r[3]) / s)
+    return out
+
+
+@wp.func
+def _residual(m: Model, d: Data, i: int, tgt_body: wp.array(dtype=int), tgt_point: wp.array(dtype=wp.vec3),
+              tgt_pos: wp.array2d(dtype=wp.vec3), tgt_quat: wp.array2d(dtype=wp.quat), tgt_orient: wp.array(dtype=int),
+              e: wp.array2d(dtype=float), err_pos: wp.array2d(dtype=float), err_rot: wp.array2d(dtype=float)):
+    """e [N, M] and the per-target errors; returns whether all are within tolerance (checked by the caller)."""
+    r = int(0)
+    for t in range(tgt_body.shape[0]):
+        b = tgt_body[t]
+        p = d.xpos[b, i] + wp.quat_rotate(d.xquat[b, i], tgt_point[t])
+        dp = tgt_pos[i, t] - p
+        for k in range(3):
+            e[i, r + k] = dp[k]
+        err_pos[i, t] = wp.length(dp)
+        r = r + 3
+        if tgt_orient[t] != 0:
+            w = _rotvec(tgt_quat[i, t] * wp.quat_inverse(d.xquat[b, i]))
+            for k in range(3):
+                e[i, r + k] = w[k]
+            err_rot[i, t] = wp.length(w)
+            r = r + 3
+
+
+@wp.kernel
+def ik_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), movable: wp.array(dtype=int),
+              lower: wp.array(dtype=float), upper: wp.array(dtype=float),
+              tgt_body: wp.array(dtype=int), tgt_point: wp.array(dtype=wp.vec3), tgt_pos: wp.array2d(dtype=wp.vec3),
+              tgt_quat: wp.array2d(dtype=wp.quat), tgt_orient: wp.array(dtype=int),
+              iterations: int, damping: float, max_step: float, tol: float, null_gain: float,
+              J: wp.array3d(dtype=float), A: wp.array3d(dtype=float), e: wp.array2d(dtype=float),
+              y: wp.array2d(dtype=float), dq: wp.array2d(dtype=float), y2: wp.array2d(dtype=float),
+              err_pos: wp.array2d(dtype=float), err_rot: wp.array2d(dtype=float), used: wp.array(dtype=int)):
+    """q [N, nq] in and out; J [N, M, nv], A [N, M, M], e and y [N, M], dq and y2 [N, nv] scratch;
+    err_pos [N, T] (m), err_rot [N, T] (rad), used [N] iterations."""
+    i = wp.tid()
+    M = e.shape[1]
+    T = tgt_body.shape[0]
+    it = int(0)
+    while it <= iterations:
+        kinematics(m, d, i, q)
+        _residual(m, d, i, tgt_body, tgt_point, tgt_pos, tgt_quat, tgt_orient, e, err_pos, err_rot)
+        done = int(1)
+        for t in range(T):
+            if err_pos[i, t] > tol or err_rot[i, t] > 10.0 * tol:
+                done = 0
+        if done == 1 or it == iterations:
+            break
+        # Jacobian rows of each target over the DOFs of its body and its ancestors
+        for r0 in range(M):
+            for k0 in range(m.nv):
+                J[i, r0, k0] = 0.0
+        r = int(0)
+        for t in range(T):
+            b = tgt_body[t]
+            p = d.xpos[b, i] + wp.quat_rotate(d.xquat[b, i], tgt_point[t])
+            c = d.xorigin[m.body_root[b], i]
+            bb = b
+            while bb > 0:
+                for k in range(m.body_dofadr[bb], m.body_dofadr[bb] + m.body_dofnum[bb]):
+                    if movable[k] != 0:
+                        w = wp.spatial_top(d.cdof[k, i])
+                        v = wp.spatial_bottom(d.cdof[k, i]) + wp.cross(w, p - c)
+                        for c0 in range(3):
+                            J[i, r + c0, k] = v[c0]
+                        if tgt_orient[t] != 0:
+                            for c1 in range(3):
+                                J[i, r + 3 + c1, k] = w[c1]
+                bb = m.body_parent[bb]
+            r = r + 3
+            if tgt_orient[t] != 0:
+                r = r + 3
+        # two passes: the second without the DOFs at a limit that the first pushed past it
+        for pass_ in range(2):
+            # A = J J^T + lambda^2 I, Cholesky in place (lower), y = A^-1 e
+            for ra in range(M):
+                for rb in range(ra + 1):
+                    s1 = float(0.0)
+                    for k1 in range(m.nv):
+                        s1 = s1 + J[i, ra, k1] * J[i, rb, k1]
+                    if ra == rb:
+                        s1 = s1 + damping * damping
+                    A[i, ra, rb] = s1
+            for ca in range(M):
+                for cb in range(ca + 1):
+                    s2 = A[i, ca, cb]
+                    for k2 in range(cb):
+                        s2 = s2 - A[i, ca, k2] * A[i, cb, k2]
+                    if ca == cb:
+                        A[i, ca, ca] = wp.sqrt(wp.max(s2, 1.0e-12))
+                    else:
+                        A[i, ca, cb] = s2 / A[i, cb, cb]
+            for fa in range(M):
+                s3 = e[i, fa]
+                for k3 in range(fa):
+                    s3 = s3 - A[i, fa, k3] * y[i, k3]
+                y[i, fa] = s3 / A[i, fa, fa]
+            for ba in range(M):
+                row = M - 1 - ba
+                s4 = y[i, row]
+                for k4 in range(row + 1, M):
+                    s4 = s4 - A[i, k4, row] * y[i, k4]
+                y[i, row] = s4 / A[i, row, row]
+            for k5 in range(m.nv):
+                s5 = float(0.0)
+                for r5 in range(M):
+                    s5 = s5 + J[i, r5, k5] * y[i, r5]
+                dq[i, k5] = s5
+            if pass_ == 1:
+                break
+            locked = int(0)
+            for j2 in range(m.njnt):
+                if m.jnt_type[j2] != FREE:
+                    k7 = m.jnt_dofadr[j2]
+                    x7 = q[i, m.jnt_qposadr[j2]]
+                    if (x7 <= lower[k7] + 1.0e-6 and dq[i, k7] < 0.0) or (x7 >= upper[k7] - 1.0e-6 and dq[i, k7] > 0.0):
+                        for r7 in range(M):
+                            J[i, r7, k7] = 0.0
+                        locked = 1
+            if locked == 0:
+                break
+        # in the first half of the iterations, a small pull of the free DOFs toward mid-range,
+        # projected off the targets' rows: it chooses among redundant poses and lifts a chain
+        # off a straight, singular limit
+        for j3 in range(m.njnt):
+            if m.jnt_type[j3] != FREE:
+                k9 = m.jnt_dofadr[j3]
+                zk = float(0.0)
+                if movable[k9] != 0 and 2 * it < iterations:  # the second half converges the targets alone
+                    zk = null_gain * (0.5 * (lower[k9] + upper[k9]) - q[i, m.jnt_qposadr[j3]])
+                y2[i, k9] = zk
+        for r8 in range(M):
+            s8 = float(0.0)
+            for k10 in range(m.nv):
+                s8 = s8 + J[i, r8, k10] * y2[i, k10]
+            e[i, r8] = s8
+        for fa2 in range(M):
+            s9 = e[i, fa2]
+            for k11 in range(fa2):
+                s9 = s9 - A[i, fa2, k11] * e[i, k11]
+            e[i, fa2] = s9 / A[i, fa2, fa2]
+        for ba2 in range(M):
+            row2 = M - 1 - ba2
+            s10 = e[i, row2]
+            for k12 in range(row2 + 1, M):
+                s10 = s10 - A[i, k12, row2] * e[i, k12]
+            e[i, row2] = s10 / A[i, row2, row2]
+        for k13 in range(m.nv):
+            s11 = y2[i, k13]
+            for r9 in range(M):
+                s11 = s11 - J[i, r9, k13] * e[i, r9]
+            dq[i, k13] = dq[i, k13] + s11
+        big = float(0.0)
+        for k8 in range(m.nv):
+            big = wp.max(big, wp.abs(dq[i, k8]))
+        scale = float(1.0)
+        if big > max_step:
+            scale = max_step / big
+        # advance and clamp
+        for j in range(m.njnt):
+            a = m.jnt_qposadr[j]
+            da = m.jnt_dofadr[j]
+            if m.jnt_type[j] == FREE:
+                if movable[da] == 0:
+                    continue
+                for k6 in range(3):
+                    q[i, a + k6] = q[i, a + k6] + scale * dq[i, da + k6]
+                w = wp.vec3(dq[i, da + 3], dq[i, da + 4], dq[i, da + 5]) * scale
+                rot = wp.quat(q[i, a + 4], q[i, a + 5], q[i, a + 6], q[i, a + 3])
+                ang = wp.length(w)
+                if ang > 0.0:
+                    rot = wp.normalize(rot * wp.quat_from_axis_angle(w / ang, ang))  # body-frame angular step
+                q[i, a + 3] = rot[3]
+                q[i, a + 4] = rot[0]
+                q[i, a + 5] = rot[1]
+                q[i, a + 6] = rot[2]
+            else:
+                q[i, a] = wp.clamp(q[i, a] + scale * dq[i, da], lower[da], upper[da])
+        it = it + 1
+    used[i] = it
