@@ -15,7 +15,9 @@ from .conditions import All, Any, Condition, ConditionError, Coordinate, Elapsed
 from .movement import ElementaryMovement, MovementError, MovementState
 from .movement_file import load_movement
 from .params import Param, ParamError
+from .bvh import BVHError, read_bvh
 from .result import Result
+from .retarget import load_map, retarget
 from .run import run
 from .scene import Scene, SceneError, load_scene
 from .scheduler import Scheduler
@@ -36,8 +38,8 @@ def export_usd(results, path, contact=None):
     return export(results, path, contact)
 
 
-__all__ = ["All", "Any", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
+__all__ = ["All", "Any", "BVHError", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
            "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not",
            "Param", "ParamError", "Part", "Result", "Scene", "SceneError", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support", "SweepError", "SweepSpec",
-           "dynamics", "export_bvh", "ik", "export_usd", "load_character", "load_movement", "load_scene", "parse_sweep", "run", "sweep"]
+           "dynamics", "export_bvh", "ik", "export_usd", "load_character", "load_map", "load_movement", "load_scene", "parse_sweep", "read_bvh", "retarget", "run", "sweep"]
 __version__ = "0.1.0"

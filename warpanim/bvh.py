@@ -1,7 +1,8 @@
 """BVH export of one instance: ``wa.export_bvh(result, "out/walker.bvh", instance=0)``.
 
 One BVH joint per body, parents first, named as the MJCF bodies; offsets are the rest pose's
-parent-relative translations (m, the instance's body scale). The root has position and
+parent-relative translations (m, the instance's body scale); a leaf's End Site is its far end
+(``end_site``), so that an importer sees which way it points. The root has position and
 rotation channels; a joint whose translation changes during the clip (a slide joint, or a
 hinge off its body's origin) gets position channels too. Rotations are Z X Y Euler angles
 in degrees (Zrotation Xrotation Yrotation, the common order). BVH is Y-up: the stage's
@@ -28,6 +29,13 @@ def euler_zxy(R):
     z = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
     y = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
     return np.stack([z, x, y], -1)
+
+
+def end_site(ch, b: int) -> np.ndarray:
+    """The far end of a leaf body b (1-based) in its frame, m: its support point farthest from
+    its origin (a foot's toe, a hand's fingertips, the top of the head), else the origin."""
+    pts = ch.support_pos[0][ch.support_body == b]
+    return pts[np.argmax(np.linalg.norm(pts, axis=1))] if len(pts) else np.zeros(3)
 
 
 def export_bvh(result, path, instance: int = 0):
@@ -62,7 +70,9 @@ def export_bvh(result, path, instance: int = 0):
         for c in children[b]:
             emit(c, depth + 1)
         if not children[b]:
-            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET 0.000000 0.000000 0.000000", pad + "  }"])
+            end = C @ end_site(ch.variant(i), b)
+            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET " + " ".join(f"{v:.6f}" for v in end),
+                          pad + "  }"])
         lines.append(pad + "}")
 
     roots_list = children[0]

@@ -51,3 +51,19 @@ def pose(x):
     T[:3, :3] = matrix(x[3:7])
     T[:3, 3] = x[:3]
     return T
+
+
+def quat_from_matrix(R):
+    """Unit quaternions (w >= 0) of rotation matrices [..., 3, 3] (Shepperd's method: from
+    the largest of w, x, y, z, so it is exact for every rotation)."""
+    R = np.asarray(R, float)
+    t = np.stack([1 + R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2], 1 + R[..., 0, 0] - R[..., 1, 1] - R[..., 2, 2],
+                  1 - R[..., 0, 0] + R[..., 1, 1] - R[..., 2, 2], 1 - R[..., 0, 0] - R[..., 1, 1] + R[..., 2, 2]], -1)
+    k = np.argmax(t, -1)[..., None]
+    s = np.sqrt(np.maximum(np.take_along_axis(t, k, -1), 1e-300)) * 2  # 4 |component k|
+    a, b, c = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
+    d, e, f = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
+    cand = np.stack([np.stack([t[..., 0], a, b, c], -1), np.stack([a, t[..., 1], d, e], -1),
+                     np.stack([b, d, t[..., 2], f], -1), np.stack([c, e, f, t[..., 3]], -1)], -2)
+    q = np.take_along_axis(cand, k[..., None], -2)[..., 0, :] / s
+    return q * np.where(q[..., :1] < 0, -1.0, 1.0)

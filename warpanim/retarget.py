@@ -1,0 +1,140 @@
+"""Recorded motion onto a character: ``wa.retarget(clip, ch, joint_map)`` (clip from
+``wa.read_bvh``).
+
+A joint map names, for BVH joints, the character's body whose origin sits at that joint
+(``<model>.retarget.toml`` beside the MJCF ships maps, e.g. ``cmu`` for the CMU mocap BVH
+conversions; ``load_map(ch, "cmu")``; the name ``warpanim`` maps warpanim's own BVH export,
+whose joints are the bodies). The clip is brought into the character's world:
+
+* Y-up to Z-up; the skeleton turned about the vertical so that its left (from the right hip
+  to the left hip, or shoulder to shoulder, in its rest pose) is the character's left;
+* scaled by the ratio of leg lengths (hip to knee to ankle) of the character and the skeleton
+  in their rest poses, which also converts the file's units (cm, inches) to metres;
+* the root body takes the root joint's orientation relative to the skeleton's rest pose.
+
+Then every frame is one instance of a batched inverse kinematics (``wa.ik``, on the device):
+the mapped bodies' origins to the joints' positions, the feet's and the head's far ends to
+the joints below them (toe, head end), the root to its position and orientation, joint
+ranges respected. What positions do not fix (a forearm's twist, a hand's own rotation) stays
+at the rest pose. ``Retargeted.error`` says how far each frame is from its targets.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import tomllib
+
+import numpy as np
+
+from .bvh import Z_UP_TO_Y_UP, BVHError, Clip
+from .character import Character
+
+IDENTITY = "warpanim"
+
+
+@dataclasses.dataclass
+class Retargeted:
+    times: np.ndarray  # [F] s
+    q: np.ndarray  # [F, nq]
+    error: np.ndarray  # [F] largest position error of any target, m
+    scale: float  # character length / clip length (includes the file's unit)
+
+
+def load_map(ch: Character, skeleton: str) -> dict[str, str]:
+    """{BVH joint: body} for a named skeleton, from ``<model>.retarget.toml`` (or the identity
+    for "warpanim")."""
+    if skeleton == IDENTITY:
+        return {b: b for b in ch.body_names}
+    path = pathlib.Path(ch.source).with_name(pathlib.Path(ch.source).stem + ".retarget.toml")
+    maps = tomllib.loads(path.read_text()) if path.is_file() else {}
+    if skeleton not in maps:
+        raise ValueError(f"no joint map '{skeleton}' for '{ch.name}' (maps: {', '.join([IDENTITY, *maps])}; "
+                         f"add one as [{skeleton}] in {path})")
+    out = maps[skeleton]
+    bad = [b for b in out.values() if b not in ch.body_names]
+    if bad:
+        raise ValueError(f"{path}: [{skeleton}] maps to '{bad[0]}', which is not a body of '{ch.name}'")
+    return dict(out)
+
+
+def _to_z_up(P, W):
+    C = Z_UP_TO_Y_UP
+    return P @ C, np.einsum("ba,...bc,cd->...ad", C, W, C)
+
+
+def _yaw(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations: int = 200) -> Retargeted:
+    """The clip's motion as q [F, nq] of the character (see the module docstring)."""
+    from . import ik
+    from .dynamics import forward_kinematics
+    from .rotations import matrix, quat_from_matrix
+    idx = {name: j for j, name in enumerate(clip.names)}
+    missing = [j for j in joint_map if j not in idx]
+    if missing:
+        raise BVHError(f"the joint map names '{missing[0]}', which the clip does not have (joints: "
+                       f"{', '.join(clip.names)})")
+    body_of = {idx[j]: b for j, b in joint_map.items()}
+    joint_of = {b: j for j, b in body_of.items()}
+    root_body = ch.body_names[0]
+    if root_body not in joint_of:
+        raise BVHError(f"the joint map must map a joint to the root body '{root_body}'")
+    P, W = _to_z_up(*clip.world())
+    rest = dataclasses.replace(clip, frames=np.zeros((1, clip.frames.shape[1])))
+    P0, W0 = _to_z_up(*rest.world())
+    P0, W0 = P0[0], W0[0]
+    x0 = forward_kinematics(ch, ch.rest_pose()[:1]).astype(float)[0]  # [nbody, 7]
+    ours = {b: x0[k, :3] for k, b in enumerate(ch.body_names)}
+
+    def pair(left, right):
+        return (left in joint_of and right in joint_of) and (P0[joint_of[left]] - P0[joint_of[right]],
+                                                             ours[left] - ours[right])
+    lr = pair("thigh_l", "thigh_r") or pair("upper_arm_l", "upper_arm_r")
+    yaw = np.eye(3)
+    if lr:
+        a = np.arctan2(lr[1][1], lr[1][0]) - np.arctan2(lr[0][1], lr[0][0])
+        yaw = _yaw(a)
+    scale = 1.0
+    for side in ("l", "r"):
+        chain = [f"thigh_{side}", f"shin_{side}", f"foot_{side}"]
+        if all(b in joint_of for b in chain):
+            theirs = sum(np.linalg.norm(P0[joint_of[b]] - P0[joint_of[a]]) for a, b in zip(chain, chain[1:]))
+            mine = sum(np.linalg.norm(ours[b] - ours[a]) for a, b in zip(chain, chain[1:]))
+            scale = mine / theirs
+            break
+    world = lambda p: (p * scale) @ yaw.T  # noqa: E731
+    F = len(clip.frames)
+    targets = []
+    for j, b in body_of.items():
+        targets.append(ik.Target(b, world(P[:, j])))
+    # far ends of the feet and the head: their one child joint or end site
+    for b in ("foot_l", "foot_r", "head"):
+        if b not in joint_of:
+            continue
+        j = joint_of[b]
+        kids = [c for c in range(len(clip.names)) if clip.parent[c] == j]
+        if len(kids) == 1:
+            far, far0 = P[:, kids[0]], P0[kids[0]]
+        elif not kids and j in clip.end_sites:
+            o = clip.end_sites[j] @ Z_UP_TO_Y_UP  # the offset in the joint's frame, Z-up
+            far, far0 = P[:, j] + np.einsum("fab,b->fa", W[:, j], o), P0[j] + W0[j] @ o
+        else:
+            continue
+        k = ch.body_names.index(b)
+        local = matrix(x0[k, 3:]).T @ (world(far0 - P0[j]))
+        targets.append(ik.Target(b, world(far), point=tuple(local)))
+    # the root: its joint's orientation relative to the rest pose, carried onto the character's rest
+    r = joint_of[root_body]
+    R = yaw @ W[:, r] @ W0[r].T @ yaw.T @ matrix(x0[0, 3:])
+    quat = quat_from_matrix(R)
+    targets.append(ik.Target(root_body, world(P[:, r]), orientation=quat))
+    q0 = np.tile(ch.rest_pose()[0], (F, 1))
+    if ch.free_root:
+        q0[:, :3] = world(P[:, r]) - (ours[root_body] - ch.rest_pose()[0, :3])
+        q0[:, 3:7] = quat
+    res = ik.solve(ch, targets, q0=q0, dofs=ch.dof_names, iterations=iterations, device=device)
+    return Retargeted(np.arange(F) * clip.frame_time, res.q, res.position_error.max(1), scale)
