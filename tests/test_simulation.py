@@ -464,3 +464,14 @@ def test_an_instance_does_not_depend_on_the_other_variants(humanoid, device):
     np.testing.assert_array_equal(both[1], alone[0])
     np.testing.assert_array_equal(k2[1], k1[0])
     assert np.all(k2[1] >= k2[0]) and np.any(k2[1] > k2[0])
+
+
+def test_one_instance_recording_a_frame_per_step(humanoid, device):
+    """N = 1 with chunks of one step that each end on a frame (a scheduler ticking every step):
+    the frame buffer must hold nq values, not the placeholder's one."""
+    sim = wa.Simulation(humanoid, 1, dt=1e-3, device=device, fps=100)
+    for _ in range(30):
+        sim.step(1)
+    t, q = sim.frames()
+    assert q.shape == (4, 1, humanoid.nq)
+    np.testing.assert_array_equal(q[-1], sim.q)

@@ -1,4 +1,4 @@
-"""The ``warpanim`` command: demo, run, validate, motions, export, check."""
+"""The ``warpanim`` command: demo, run, validate, motions, sweep, extract, export, check."""
 
 from __future__ import annotations
 
@@ -72,6 +72,21 @@ def main(argv=None) -> int:
     sw.add_argument("--workers", type=int, default=None, help="ray: actors (default one per GPU, else per CPU)")
     sw.add_argument("--ray-address", default=None, help="ray: the cluster to join (default: start a local one)")
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
+    ex = sub.add_parser("extract", help="turn a BVH clip into parametrised elementary movements",
+                        description="Retarget a BVH clip onto a character (joint map: warpanim's own export, "
+                        "or a map of <model>.retarget.toml such as cmu), cut it where contacts change or control "
+                        "links reverse, choose per DOF the fewest keys within the tolerance, and write one "
+                        "movement file per segment and a compound NAME.toml that runs them in sequence "
+                        "(warpanim/extract.py).")
+    ex.add_argument("clip", help="BVH file")
+    ex.add_argument("--character", default="humanoid", help="built-in character or MJCF path (default humanoid)")
+    ex.add_argument("--map", default=None, help="joint map: warpanim, cmu, mixamo, ... (default: warpanim if the "
+                    "clip's joints are the character's bodies, else cmu)")
+    ex.add_argument("--tolerance", default="2deg", help="largest spline error: 2deg, 0.03rad (default 2deg)")
+    ex.add_argument("--out", required=True, help="output folder, e.g. motions/NAME/")
+    ex.add_argument("--name", default=None, help="movement name (default: the clip's file stem)")
+    ex.add_argument("--min-segment", type=float, default=0.3, help="shortest segment, s (default 0.3)")
+    ex.add_argument("--device", default=None, help="cpu or cuda:0, for the retargeting IK")
     chk = sub.add_parser("check", help="check the dynamics: passive humanoids in free fall against physics",
                          description="Simulate passive humanoids tumbling in free fall on the device and check "
                          "centre-of-mass motion and angular momentum against MuJoCo.")
@@ -89,6 +104,8 @@ def main(argv=None) -> int:
         return _export(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "extract":
+        return _extract(args)
     if args.instances < 1 or args.duration <= 0 or args.dt <= 0:
         p.error("--instances must be >= 1, --duration and --dt > 0")
     from .check import run_check
@@ -189,6 +206,35 @@ def _sweep(args) -> int:
     print("\n".join(res.summary()))
     print(f"{res.table['status'].size:,} rows in {res.wall_s:.1f} s ({res.ran_batches} of {res.batches} batches of "
           f"{res.batch_size:,} run now); wrote {res.path}" + (f", {res.plot}" if res.plot else ""))
+    return 0
+
+
+def _extract(args) -> int:
+    import re
+
+    from .bvh import BVHError, read_bvh
+    from .character import CharacterError, load_character
+    from .extract import extract, parse_tolerance, write_movements
+    from .retarget import load_map, retarget
+    import numpy as np
+    try:
+        tol = parse_tolerance(args.tolerance)
+        ch = load_character(args.character)
+        clip = read_bvh(args.clip)
+        skeleton = args.map or ("warpanim" if set(ch.body_names) <= set(clip.names) else "cmu")
+        rt = retarget(clip, ch, load_map(ch, skeleton), device=args.device)
+        segments = extract(rt.times, rt.q, ch, tol, min_segment=args.min_segment)
+        name = args.name or re.sub(r"\W", "_", pathlib.Path(args.clip).stem)
+        written = write_movements(segments, rt.times, rt.q, ch, name, args.out, pathlib.Path(args.clip).name, tol)
+    except (BVHError, CharacterError, ValueError, OSError) as e:
+        print(f"extract: {e}", file=sys.stderr)
+        return 2
+    print(f"{args.clip}: {len(rt.times)} frames retargeted onto '{ch.name}' (map {skeleton}, scale {rt.scale:.4g}, "
+          f"largest IK error {rt.error.max() * 1000:.1f} mm)")
+    for s, seg in zip(segments, written):
+        print(f"  {seg.name}: frames {s.start}..{s.stop}, {sum(len(k[0]) for k in s.keys.values())} keys on "
+              f"{len(s.keys)} DOFs, largest error {np.degrees(s.error):.2f} deg")
+    print(f"  {written[-1].name}: the {len(segments)} parts in sequence")
     return 0
 
 

@@ -15,8 +15,11 @@ whose joints are the bodies). The clip is brought into the character's world:
 Then every frame is one instance of a batched inverse kinematics (``wa.ik``, on the device):
 the mapped bodies' origins to the joints' positions, the feet's and the head's far ends to
 the joints below them (toe, head end), the root to its position and orientation, joint
-ranges respected. What positions do not fix (a forearm's twist, a hand's own rotation) stays
-at the rest pose. ``Retargeted.error`` says how far each frame is from its targets.
+ranges respected. A body whose bone points the same way in both rest poses (within 15 deg;
+e.g. legs and spine, but not the arms of a T-pose clip on the arms-down humanoid) also takes
+its joint's rotation from its rest pose. What these do not fix (the twist of a T-pose clip's
+forearm) is chosen by the IK's pull toward mid-range. ``Retargeted.error`` says how far each
+frame is from its position targets.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import tomllib
 
 import numpy as np
 
-from .bvh import Z_UP_TO_Y_UP, BVHError, Clip
+from .bvh import Z_UP_TO_Y_UP, BVHError, Clip, end_site
 from .character import Character
 
 IDENTITY = "warpanim"
@@ -73,7 +76,7 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
     from . import ik
     from .dynamics import forward_kinematics
     from .rotations import matrix, quat_from_matrix
-    idx = {name: j for j, name in enumerate(clip.names)}
+    idx = {name.split(":")[-1]: j for j, name in enumerate(clip.names)}  # "mixamorig:Hips" is Hips
     missing = [j for j in joint_map if j not in idx]
     if missing:
         raise BVHError(f"the joint map names '{missing[0]}', which the clip does not have (joints: "
@@ -108,30 +111,49 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
             break
     world = lambda p: (p * scale) @ yaw.T  # noqa: E731
     F = len(clip.frames)
-    targets = []
-    for j, b in body_of.items():
-        targets.append(ik.Target(b, world(P[:, j])))
-    # far ends of the feet and the head: their one child joint or end site
-    for b in ("foot_l", "foot_r", "head"):
-        if b not in joint_of:
-            continue
-        j = joint_of[b]
+
+    def rotation(j, b):
+        """Body b's world orientation from joint j's, relative to both rest poses [F, 4]."""
+        return quat_from_matrix(yaw @ W[:, j] @ W0[j].T @ yaw.T @ matrix(x0[ch.body_names.index(b), 3:]))
+
+    def far_end(j):
+        """Where joint j's bone ends: its one child joint, else its End Site; ([F, 3], rest [3]) or None."""
         kids = [c for c in range(len(clip.names)) if clip.parent[c] == j]
         if len(kids) == 1:
-            far, far0 = P[:, kids[0]], P0[kids[0]]
-        elif not kids and j in clip.end_sites:
+            return P[:, kids[0]], P0[kids[0]]
+        if not kids and j in clip.end_sites:
             o = clip.end_sites[j] @ Z_UP_TO_Y_UP  # the offset in the joint's frame, Z-up
-            far, far0 = P[:, j] + np.einsum("fab,b->fa", W[:, j], o), P0[j] + W0[j] @ o
+            return P[:, j] + np.einsum("fab,b->fa", W[:, j], o), P0[j] + W0[j] @ o
+        return None
+
+    def aligned(j, b):
+        """Whether joint j's bone points where body b's does in the rest poses (within 15 deg):
+        then the joint's rotation from its rest carries over to the body."""
+        kids = [c for c in range(len(clip.names)) if clip.parent[c] == j and c in body_of]
+        if len(kids) == 1:
+            u, w = P0[kids[0]] - P0[j], ours[body_of[kids[0]]] - ours[b]
+        elif not kids and far_end(j) is not None:
+            k = ch.body_names.index(b)
+            u, w = far_end(j)[1] - P0[j], matrix(x0[k, 3:]) @ end_site(ch, k + 1)
         else:
-            continue
-        k = ch.body_names.index(b)
-        local = matrix(x0[k, 3:]).T @ (world(far0 - P0[j]))
-        targets.append(ik.Target(b, world(far), point=tuple(local)))
+            return False
+        u = yaw @ u
+        return np.dot(u, w) > np.cos(np.radians(15)) * np.linalg.norm(u) * np.linalg.norm(w) > 0
+
+    targets = []
+    for j, b in body_of.items():
+        targets.append(ik.Target(b, world(P[:, j]), orientation=rotation(j, b) if aligned(j, b) else None))
+    # far ends of the feet and the head: their one child joint or end site
+    for b in ("foot_l", "foot_r", "head"):
+        if b in joint_of and far_end(joint_of[b]) is not None:
+            j = joint_of[b]
+            far, far0 = far_end(j)
+            local = matrix(x0[ch.body_names.index(b), 3:]).T @ (world(far0 - P0[j]))
+            targets.append(ik.Target(b, world(far), point=tuple(local)))
     # the root: its joint's orientation relative to the rest pose, carried onto the character's rest
     r = joint_of[root_body]
-    R = yaw @ W[:, r] @ W0[r].T @ yaw.T @ matrix(x0[0, 3:])
-    quat = quat_from_matrix(R)
-    targets.append(ik.Target(root_body, world(P[:, r]), orientation=quat))
+    quat = rotation(r, root_body)
+    targets = [t for t in targets if t.body != root_body] + [ik.Target(root_body, world(P[:, r]), orientation=quat)]
     q0 = np.tile(ch.rest_pose()[0], (F, 1))
     if ch.free_root:
         q0[:, :3] = world(P[:, r]) - (ours[root_body] - ch.rest_pose()[0, :3])

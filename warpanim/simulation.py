@@ -285,7 +285,7 @@ class Simulation:
                     slots.append((k, s - self.steps - 1))
         nframes = len(slots)
         key = (n, tuple(local for _, local in slots))
-        if nframes and (self._frame_buf.shape[0] < nframes or self._frame_buf.shape[1] != self.n):
+        if nframes and (self._frame_buf.shape[0] < nframes or self._frame_buf.shape[1:] != (self.n, self.ch.nq)):
             self._frame_buf = wp.zeros((nframes, self.n, self.ch.nq), dtype=float, device=self.device)
             self._graphs.clear()
         slot_of = {local: f for f, (_, local) in enumerate(slots)}
