@@ -92,3 +92,38 @@ def test_ik_errors(humanoid):
         wa.ik.solve(humanoid, [wa.ik.Target("hand_r", np.zeros((3, 3)))], q0=np.zeros((2, humanoid.nq)))
     with pytest.raises(ValueError, match="non-zero quaternion"):
         wa.ik.solve(humanoid, [wa.ik.Target("hand_r", [0, 0, 1], orientation=[0, 0, 0, 0])])
+
+
+def test_reach_movement_poses_its_keys_by_ik(humanoid, device):
+    """The library's reach: its keys are the IK pose for the point, from each instance's own
+    start (its body scale, heading and place); simulated, the muscles carry the palm there."""
+    from warpanim.motions import library
+    from warpanim.rotations import about_z, matrix, qmul, qrot
+    reach = library()["reach"]
+    ch = humanoid.with_variants(body_scale=[0.9, 1.0, 1.1])
+    n = 3
+    sim = wa.Simulation(ch, n, device=device)
+    q = sim.q.copy()
+    q[:, 3:7] = qmul(about_z(np.array([0.0, 0.6, -1.2])), q[:, 3:7])  # each turned its own way
+    q[:, :2] += [[0, 0], [2, 1], [-1, 3]]
+    sim.set_state(q, np.zeros((n, ch.nv)))
+    target = np.array([[0.4, -0.25, 0.35], [0.35, -0.3, 0.2], [0.45, -0.1, 0.4]])  # character frame, m
+    params = {"x": target[:, 0], "y": target[:, 1], "z": target[:, 2], "time": [0.8] * 3, "hold": [1.5] * 3}
+    world = q[:, :3] + qrot(about_z(np.array([0.0, 0.6, -1.2])), target)
+    # the keys: the IK pose reaches the point exactly (each with its own variant)
+    state = wa.MovementState(ch, q, np.zeros((n, ch.nv)), np.zeros((n, 1), bool), np.zeros(n), np.arange(n))
+    keys = reach.keys(np.zeros(n), state, {k: np.asarray(v, float) for k, v in params.items()})
+    pose = q.copy()
+    for dof, (t, v) in keys.items():
+        pose[:, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]] = v[:, -1]
+    palm = np.array([0.0, 0.0, -0.06])
+    for i in range(n):
+        x = wa.dynamics.forward_kinematics(ch.variant(i), pose[i:i + 1]).astype(float)[0, ch.body_names.index("hand_r")]
+        assert np.linalg.norm(x[:3] + matrix(x[3:]) @ palm - world[i]) < 1e-3
+    # simulated: the hand gets there through its muscles and holds
+    sched = wa.Scheduler(sim, reach, params=params)
+    sched.run(duration=1.6)
+    x = wa.dynamics.forward_kinematics(ch, sim.q).astype(float)[:, ch.body_names.index("hand_r")]
+    got = x[:, :3] + np.einsum("nab,b->na", matrix(x[:, 3:]), palm)
+    assert np.all(sched.status == 0), [sched.why(i) for i in range(n)]
+    assert np.linalg.norm(got - world, axis=1).max() < 0.05  # m, standing on its own muscles

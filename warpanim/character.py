@@ -264,13 +264,14 @@ class Character:
         """Whether the first tree has a floating base (a free joint)."""
         return bool(len(self.jnt_type) and self.jnt_type[0] == FREE)
 
-    def variant(self, v: int) -> "Character":
-        """Variant v alone, as a character of one variant."""
+    def variant(self, v) -> "Character":
+        """Variant v alone, as a character of one variant; or, for an array v [n], a character
+        whose variant k is variant v[k] (for the instances that use them)."""
         per_variant = ("body_pos", "body_ipos", "body_mass", "body_inertia", "jnt_pos", "strength_pos",
                        "strength_neg", "support_pos", "support_radius", "body_scale")
-        v = int(v) % self.num_variants
+        idx = np.atleast_1d(np.asarray(v, int)) % self.num_variants
         return dataclasses.replace(self, _device_models={},
-                                   **{k: _frozen(getattr(self, k)[v:v + 1]) for k in per_variant})
+                                   **{k: _frozen(getattr(self, k)[idx]) for k in per_variant})
 
     def support_group(self, name: str) -> np.ndarray:
         """Indices of the support points a group names: a group of ``<model>.groups.toml``

@@ -43,10 +43,17 @@ class MovementError(ValueError):
 
 class MovementState:
     """The state of the n instances a movement is computed for: q [n, nq], qd [n, nv],
-    support [n, nsp] (bool), time [n] (s); ``p(dof)`` and ``v(dof)`` read one DOF [n]."""
+    support [n, nsp] (bool), time [n] (s), rows [n] (their instance numbers, so that
+    ``character`` is each one's own variant); ``p(dof)`` and ``v(dof)`` read one DOF [n]."""
 
-    def __init__(self, ch, q, qd, support, time):
+    def __init__(self, ch, q, qd, support, time, rows=None):
         self.ch, self.q, self.qd, self.support, self.time = ch, q, qd, support, time
+        self.rows = np.arange(len(q)) if rows is None else np.asarray(rows)
+
+    @property
+    def character(self):
+        """The character with one variant per row, in row order (for IK and kinematics)."""
+        return self.ch.variant(self.rows) if self.ch.num_variants > 1 else self.ch
 
     def p(self, dof) -> np.ndarray:
         k = self.ch.dof_index(dof)

@@ -26,6 +26,19 @@ An elementary movement::
 Expressions (warpanim.expr, never ``eval``) read the parameters, ``duration`` and, in key
 values, ``current`` (the DOF's value at the start).
 
+Key states may also be given as effector targets, posed by inverse kinematics (warpanim.ik)
+from each instance's state when the movement starts::
+
+    [[reach]]
+    body = "hand_r"
+    point = [0.0, 0.0, -0.08]           # in the body's frame, m (default its origin)
+    times = ["time"]                    # s from the start
+    positions = [["x", "y", "z"]]       # m; frame "character" (default): from the root, turned
+    frame = "character"                 # with its heading; or "world"
+    dofs = ["shoulder_flex_r", "shoulder_abd_r", "shoulder_rot_r", "elbow_flex_r"]  # what IK moves
+
+The pose at each time becomes the keys of those DOFs.
+
 A compound movement has ``[[track]]`` tables instead of keys::
 
     name = "greet"
@@ -142,7 +155,7 @@ class TomlMovement(ElementaryMovement):
     """An elementary movement read from a TOML file (see the module docstring)."""
 
     def __init__(self, data: dict, w: _Where):
-        allowed = {"name", "doc", "duration", "dofs", "params", "keys", "conditions"}
+        allowed = {"name", "doc", "duration", "dofs", "params", "keys", "reach", "conditions"}
         extra = sorted(set(data) - allowed)
         if extra:
             raise w.error(f"unknown key '{extra[0]}' (allowed: {', '.join(sorted(allowed))})", extra[0])
@@ -161,12 +174,18 @@ class TomlMovement(ElementaryMovement):
         self._keys = []
         for j, k in enumerate(data.get("keys", [])):
             self._keys.append(self._key(j, k, w, names | {"duration"}))
-        if not self._keys:
-            raise w.error("an elementary movement needs [[keys]] (or [[track]] for a compound)")
-        self.dofs = tuple(data.get("dofs", dict.fromkeys(k[0] for k in self._keys)))
-        for dof, *_ in self._keys:
+        self._reach = [self._reach_entry(j, r, w, names | {"duration"}) for j, r in enumerate(data.get("reach", []))]
+        if not self._keys and not self._reach:
+            raise w.error("an elementary movement needs [[keys]] or [[reach]] (or [[track]] for a compound)")
+        driven = [k[0] for k in self._keys] + [d for r in self._reach for d in r[4]]
+        self.dofs = tuple(data.get("dofs", dict.fromkeys(driven)))
+        for dof in driven:
             if dof not in self.dofs:
                 raise w.error(f"keys for '{dof}', which is not among dofs = {list(self.dofs)}", f'"{dof}"')
+        dup = [d for d in dict.fromkeys(driven) if driven.count(d) > 1]
+        if dup:
+            raise w.error(f"'{dup[0]}' is driven twice ([[keys]] and [[reach]] entries own distinct DOFs)",
+                          f'"{dup[0]}"')
         conds = _conditions(data, w, names | {"duration"})
         self.initial, self.intermediate = conds.get("initial"), conds.get("intermediate")
         self.final = conds.get("final")
@@ -200,9 +219,43 @@ class TomlMovement(ElementaryMovement):
                               f"{', '.join(sorted(known | {'current'}))})", str(e.source))
         return str(k["dof"]), te, ve, offset
 
+    def _reach_entry(self, j, r, w, known):
+        """A [[reach]] entry: body, times, positions (x, y, z expressions each), point, frame, dofs."""
+        where = f"reach[{j}]"
+        allowed = {"body", "times", "positions", "point", "frame", "dofs"}
+        if not isinstance(r, dict) or not {"body", "times", "positions", "dofs"} <= set(r):
+            raise w.error(f"{where}: a [[reach]] entry needs body, times, positions and dofs (the DOFs the IK "
+                          "may move)", "[[reach]]")
+        extra = sorted(set(r) - allowed)
+        if extra:
+            raise w.error(f"{where}: unknown key '{extra[0]}' (allowed: {', '.join(sorted(allowed))})", extra[0])
+        times, pos = r["times"], r["positions"]
+        if not (isinstance(times, list) and isinstance(pos, list) and len(times) == len(pos) and times
+                and all(isinstance(p, list) and len(p) == 3 for p in pos)):
+            raise w.error(f"{where}: times and positions (one [x, y, z] each) must be lists of the same length",
+                          "positions")
+        frame = r.get("frame", "character")
+        if frame not in ("character", "world"):
+            raise w.error(f"{where}: frame must be \"character\" or \"world\", got {frame!r}", "frame")
+        try:
+            te = [Expr(x) for x in times]
+            pe = [[Expr(c) for c in p] for p in pos]
+        except ExprError as e:
+            raise w.error(f"{where}: {e}", "positions") from None
+        for e in te + [c for p in pe for c in p]:
+            if e.names - known:
+                raise w.error(f"{where}: unknown name '{sorted(e.names - known)[0]}' in {e!r} (known: "
+                              f"{', '.join(sorted(known))})", str(e.source))
+        point = np.asarray(r.get("point", [0.0, 0.0, 0.0]), float).reshape(3)
+        return str(r["body"]), te, pe, point, tuple(str(d) for d in r["dofs"]), frame
+
     def check(self, ch):
         try:
             super().check(ch)
+            for body, *_ in self._reach:
+                if body not in ch.body_names:
+                    raise MovementError(f"movement '{self.name}': reach: '{body}' is not a body of '{ch.name}' "
+                                        f"(bodies: {', '.join(ch.body_names)})")
         except MovementError as e:
             raise self._where.error(str(e)) from None
 
@@ -228,7 +281,32 @@ class TomlMovement(ElementaryMovement):
                                         f"for the parameters of instance row {r} they are {times[r].tolist()} -> "
                                         f"{vals[r].tolist()}", f'"{dof}"')
             out[dof] = (times, vals)
+        for body, te, pe, point, dofs, frame in self._reach:
+            out.update(self._reach_keys(state, env, body, te, pe, point, dofs, frame))
         return out
+
+    def _reach_keys(self, state, env, body, te, pe, point, dofs, frame):
+        """Keys for the DOFs of one [[reach]]: the pose that brings the body's point to each
+        position in turn, by inverse kinematics from the state at the start (warpanim.ik)."""
+        from . import ik
+        from .rotations import qrot
+        n = len(state.q)
+        ev = lambda x: np.broadcast_to(np.asarray(x(env), float), (n,))  # noqa: E731
+        times = np.stack([ev(x) for x in te], 1)
+        pos = np.stack([np.stack([ev(c) for c in p], 1) for p in pe], 1)  # [n, K, 3]
+        ch = state.character
+        if frame == "character" and ch.free_root:  # from the root, turned with its heading
+            w, x, y, z = state.q[:, 3:7].astype(float).T
+            yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            turn = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], 1)
+            pos = state.q[:, None, :3].astype(float) + qrot(turn[:, None], pos)
+        q = state.q.astype(float)
+        cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in dofs]
+        vals = np.zeros((n, len(pe), len(dofs)))
+        for k in range(len(pe)):
+            q = ik.solve(ch, [ik.Target(body, pos[:, k], point=tuple(point))], q0=q, dofs=dofs).q.astype(float)
+            vals[:, k] = q[:, cols]
+        return {d: (times, vals[:, :, c]) for c, d in enumerate(dofs)}
 
 
 def _compound(data, w, library):

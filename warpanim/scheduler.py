@@ -220,7 +220,7 @@ class Scheduler:
         node = self.movement.nodes[b]
         m, n = node.movement, len(rows)
         params = {k: v[rows] for k, v in self.node_params[b].items()}
-        keys = self._keys(node, np.zeros(n), MovementState(self.ch, q, qd, support, time), params)
+        keys = self._keys(node, np.zeros(n), MovementState(self.ch, q, qd, support, time, rows), params)
         self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
         env = dict(params, duration=np.asarray(m.duration(params), float))
         lv = leaf_values(self._leaves[b], self.ch, env, env["duration"], n)
@@ -258,7 +258,7 @@ class Scheduler:
             q, qd, support, time = self.sim.rows_state(rows)
             params = {k: v[rows] for k, v in self.node_params[b].items()}
             t = (now - self.start_step[rows, b]) * self.sim.dt
-            keys = self._keys(node, t, MovementState(self.ch, q, qd, support, time), params)
+            keys = self._keys(node, t, MovementState(self.ch, q, qd, support, time, rows), params)
             self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
 
     def _clear(self, rows, slots):
