@@ -6,8 +6,9 @@ J [M, nv] from the motion subspaces cdof (a point p on body b moves with v_k + w
 for every DOF k of b and its ancestors, c the tree origin); the step
 dq = J^T (J J^T + lambda^2 I)^-1 e over the DOFs that may move, solved again without the DOFs
 that sit at a limit and that the step pushes past it (an active set: otherwise a clamped DOF
-drags the others the wrong way), scaled to at most ``max_step``; q advanced (a free joint's
-orientation by the exponential map) and clamped to the joint ranges.
+drags the others the wrong way), plus, in the first half of the iterations, a pull of
+``null_gain`` toward mid-range projected off the targets; scaled to at most ``max_step``; q
+advanced (a free joint's orientation by the exponential map) and clamped to the joint ranges.
 An instance stops when every position error is below ``tol`` (m) and every orientation error
 below 10 tol (rad), or after ``iterations``.
 """
@@ -30,10 +31,26 @@ def _rotvec(r: wp.quat):
 
 
 @wp.func
+def cholesky_solve(L: wp.array3d(dtype=float), i: int, M: int, b: wp.array2d(dtype=float), x: wp.array2d(dtype=float)):
+    """x[i] = (L L^T)^-1 b[i] for the lower Cholesky factor L[i] (M x M); x may be b."""
+    for r in range(M):
+        s = b[i, r]
+        for k in range(r):
+            s = s - L[i, r, k] * x[i, k]
+        x[i, r] = s / L[i, r, r]
+    for rr in range(M):
+        r = M - 1 - rr
+        s = x[i, r]
+        for k in range(r + 1, M):
+            s = s - L[i, k, r] * x[i, k]
+        x[i, r] = s / L[i, r, r]
+
+
+@wp.func
 def _residual(m: Model, d: Data, i: int, tgt_body: wp.array(dtype=int), tgt_point: wp.array(dtype=wp.vec3),
               tgt_pos: wp.array2d(dtype=wp.vec3), tgt_quat: wp.array2d(dtype=wp.quat), tgt_orient: wp.array(dtype=int),
               e: wp.array2d(dtype=float), err_pos: wp.array2d(dtype=float), err_rot: wp.array2d(dtype=float)):
-    """e [N, M] and the per-target errors; returns whether all are within tolerance (checked by the caller)."""
+    """The residual e [N, M] of instance i and its per-target errors err_pos, err_rot [N, T]."""
     r = int(0)
     for t in range(tgt_body.shape[0]):
         b = tgt_body[t]
@@ -119,17 +136,7 @@ def ik_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), movable: wp.array(d
                         A[i, ca, ca] = wp.sqrt(wp.max(s2, 1.0e-12))
                     else:
                         A[i, ca, cb] = s2 / A[i, cb, cb]
-            for fa in range(M):
-                s3 = e[i, fa]
-                for k3 in range(fa):
-                    s3 = s3 - A[i, fa, k3] * y[i, k3]
-                y[i, fa] = s3 / A[i, fa, fa]
-            for ba in range(M):
-                row = M - 1 - ba
-                s4 = y[i, row]
-                for k4 in range(row + 1, M):
-                    s4 = s4 - A[i, k4, row] * y[i, k4]
-                y[i, row] = s4 / A[i, row, row]
+            cholesky_solve(A, i, M, e, y)
             for k5 in range(m.nv):
                 s5 = float(0.0)
                 for r5 in range(M):
@@ -163,17 +170,7 @@ def ik_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), movable: wp.array(d
             for k10 in range(m.nv):
                 s8 = s8 + J[i, r8, k10] * y2[i, k10]
             e[i, r8] = s8
-        for fa2 in range(M):
-            s9 = e[i, fa2]
-            for k11 in range(fa2):
-                s9 = s9 - A[i, fa2, k11] * e[i, k11]
-            e[i, fa2] = s9 / A[i, fa2, fa2]
-        for ba2 in range(M):
-            row2 = M - 1 - ba2
-            s10 = e[i, row2]
-            for k12 in range(row2 + 1, M):
-                s10 = s10 - A[i, k12, row2] * e[i, k12]
-            e[i, row2] = s10 / A[i, row2, row2]
+        cholesky_solve(A, i, M, e, e)
         for k13 in range(m.nv):
             s11 = y2[i, k13]
             for r9 in range(M):
