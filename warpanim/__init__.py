@@ -7,7 +7,17 @@
 See README.md and DESIGN.md for the conventions (MuJoCo's qpos/qvel layout, SI units, Z-up).
 """
 
-from . import _warp  # noqa: F401  (quiet Warp before anything compiles)
+import os as _os
+
+# Imported from a source checkout (the repository root on sys.path, as for `python -m` or a Ray
+# worker started there), kernels/, motions/ and scenes/ beside this folder are the subpackages
+# warpanim.kernels, .motions and .scenes, as they are once installed.
+_root = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if not _os.path.isdir(_os.path.join(__path__[0], "kernels")) and _os.path.isfile(
+        _os.path.join(_root, "kernels", "__init__.py")):
+    __path__.append(_root)
+
+from . import _warp  # noqa: E402, F401  (quiet Warp before anything compiles)
 from . import dynamics, ik
 from .character import Character, CharacterError, load_character
 from .compound import CompoundMovement, Part, StartEnd, StartStart
