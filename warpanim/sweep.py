@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from .atomic import atomic_path
-from .sweep_spec import SweepError, SweepSpec, check_sweep, parse_sweep
+from .sweep_spec import SweepError, SweepSpec, check_sweep, parse_sweep, push_key
 
 OUTCOMES = ("distance", "path_length", "com_height_min", "com_height_mean", "com_height_max", "com_height_final",
             "muscle_peak", "muscle_mean", "work")
@@ -90,7 +90,7 @@ class Plan:
             elif key.startswith("variation."):
                 variation[key.split(".")[1]] = v.astype(float)
             else:
-                k, field = _push_key(key)
+                k, field = push_key(key)
                 p = pushes[k]
                 f = np.linalg.norm(p.force, axis=1)
                 if field == "force":
@@ -124,12 +124,6 @@ class Plan:
         return out
 
 
-def _push_key(key: str) -> tuple[int, str]:
-    import re
-    m = re.fullmatch(r"push(?:\[(\d+)\])?\.(\w+)", key)
-    return int(m.group(1) or 0), m.group(2)
-
-
 def fit_batch(plan: Plan, device=None, workers: int = 1) -> int:
     """Instances per batch: spec.batch if set, else as many as fit MEMORY_SHARE of the device's
     free memory, from the bytes a probe simulation of this scene allocates per instance (on
@@ -137,14 +131,13 @@ def fit_batch(plan: Plan, device=None, workers: int = 1) -> int:
     import warp as wp
 
     from ._warp import resolve_device
+    from .run import simulate_group
     if plan.spec.batch:
         return min(plan.spec.batch, plan.spec.rows)
     dev = wp.get_device(resolve_device(device))
     sizes = []
     for n in (64, 128):
-        group, pushes = plan.batch(np.arange(n) % plan.spec.rows)
-        from .run import simulate_group
-        sim, sched = simulate_group(plan.scene, group, pushes, dev)
+        sim, _ = simulate_group(plan.scene, *plan.batch(np.arange(n) % plan.spec.rows), dev)
         sizes.append(sim.device_bytes())
     per = max((sizes[1] - sizes[0]) / 64, 1.0)
     free = dev.free_memory if dev.is_cuda else os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")

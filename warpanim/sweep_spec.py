@@ -174,6 +174,15 @@ def _number_or_text(v: str):
         return v
 
 
+PUSH_KEY = r"push(?:\[(\d+)\])?\.(\w+)"
+
+
+def push_key(key: str) -> tuple[int, str]:
+    """("push[2].force") -> (2, "force"); "push.x" is push 0."""
+    m = re.fullmatch(PUSH_KEY, key)
+    return int(m.group(1) or 0), m.group(2)
+
+
 def check_axis(axis: Axis, group, pushes: list, where: str):
     """That the axis names something of the group, with values it allows."""
     from .params import ParamError
@@ -206,9 +215,8 @@ def check_axis(axis: Axis, group, pushes: list, where: str):
         if probe.dtype.kind not in "if" or np.any(probe <= 0) or np.any(probe > 10):
             raise SweepError(f"{where}: {m.group(1)} values must be numbers in (0, 10]")
         return
-    m = re.fullmatch(r"push(?:\[(\d+)\])?\.(\w+)", key)
-    if m:
-        k, field = int(m.group(1) or 0), m.group(2)
+    if re.fullmatch(PUSH_KEY, key):
+        k, field = push_key(key)
         if field not in PUSH_FIELDS:
             raise SweepError(f"{where}: unknown push field '{field}' (allowed: "
                              + ", ".join(f"{f} ({u})" for f, u in PUSH_FIELDS.items()) + ")")
