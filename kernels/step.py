@@ -12,7 +12,8 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
 6. re-interpolation: the next step's qdd_cmd from the actual p, p', p'' and the ideal at t + H;
 7. intermediate and final conditions of the running movements, on the new state, latched;
 8. recording of q into the output frame, where this step ends on one;
-and the outcomes of the take (kernels/outcomes.py): muscle use and work, centre-of-mass statistics.
+and, if the simulation tracks them, the outcomes of the take (kernels/outcomes.py): muscle use
+and work, centre-of-mass statistics.
 Instances are independent: a failed one (non-finite or runaway state: status 1; a failed
 condition: status 2) is frozen at its last state and flagged, and no other instance reads
 anything of it.
@@ -57,7 +58,7 @@ class State:
     push_force: wp.array2d(dtype=wp.vec3)  # [N, P] N, world, at the body's CoM
     push_start: wp.array2d(dtype=float)  # [N, P] s
     push_end: wp.array2d(dtype=float)  # [N, P] s
-    outcomes: wp.array2d(dtype=float)  # [N, NOUT] accumulated since set_state (kernels/outcomes.py)
+    outcomes: wp.array2d(dtype=float)  # [N, NOUT] accumulated since set_state (kernels/outcomes.py); [0, NOUT]: off
 
 
 @wp.func
@@ -84,7 +85,8 @@ def sense_kernel(m: Model, c: Contact, st: State, d: Data):
     """What a step expects to find for the current state, and a new take of the outcomes; after set_state."""
     i = wp.tid()
     sense(m, c, st, d, i)
-    outcomes_start(m, d, i, st.outcomes)
+    if st.outcomes.shape[0] > 0:
+        outcomes_start(m, d, i, st.outcomes)
 
 
 @wp.func
@@ -136,7 +138,8 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
         st.status[i] = 1
         record(st, i, frames, slot)
         return
-    outcomes_muscles(m, i, st.qd, st.tau, st.strain, dt, st.outcomes)
+    if st.outcomes.shape[0] > 0:
+        outcomes_muscles(m, i, st.qd, st.tau, st.strain, dt, st.outcomes)
     integrate(m, i, st.q, st.qd, st.qdd, dt)
     n = st.nstep[i] + 1
     st.nstep[i] = n
@@ -144,7 +147,8 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     st.t[i] = t
     # 2'. the new state's kinematics and contacts
     sense(m, c, st, d, i)
-    outcomes_com(m, d, i, st.outcomes)
+    if st.outcomes.shape[0] > 0:
+        outcomes_com(m, d, i, st.outcomes)
     # 6. re-interpolation toward the ideal state at t + H
     for k in range(m.nv):
         j = m.dof_jnt[k]

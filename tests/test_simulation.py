@@ -411,7 +411,9 @@ def test_outcomes_against_per_step_reference(humanoid, device):
     (muscle use and work) and against MuJoCo's centre of mass (mj_kinematics / mj_comPos)."""
     import mujoco
     n = 3
-    sim = wa.Simulation(humanoid, n, dt=1e-3, device=device)
+    with pytest.raises(ValueError, match="outcomes=True"):
+        wa.Simulation(humanoid, n, device=device).outcomes()
+    sim = wa.Simulation(humanoid, n, dt=1e-3, device=device, outcomes=True)
     sim.set_keys("knee_flex_l", [0.15, 0.3], np.tile([0.6, 0.1], (n, 1)))
     sim.push("torso", np.array([[0, 0, 0], [120.0, 0, 0], [0, -80.0, 0]]), start=0.05, duration=[0.1, 0.1, 0.2])
     mjm = humanoid.mj_model

@@ -168,9 +168,9 @@ def test_memory_fit_is_measured_from_a_probe(scene):
     assert sw.fit_batch(plan) == 12  # the whole sweep fits
     group, pushes = plan.batch(np.arange(64) % 12)
     from warpanim.run import simulate_group
-    sim64 = simulate_group(plan.scene, group, pushes)[0]
+    sim64 = simulate_group(plan.scene, group, pushes, outcomes=True)[0]
     group, pushes = plan.batch(np.arange(128) % 12)
-    sim128 = simulate_group(plan.scene, group, pushes)[0]
+    sim128 = simulate_group(plan.scene, group, pushes, outcomes=True)[0]
     per = (sim128.device_bytes() - sim64.device_bytes()) / 64
     assert 10_000 < per < 100_000  # bytes per humanoid instance: state, scratch, splines, slots
 

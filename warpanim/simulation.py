@@ -80,12 +80,13 @@ class Simulation:
     max_keys: the most keys a DOF's ideal trajectory holds at once. max_pushes: the most
     pushes an instance holds. block_dim: CUDA threads per block of the step (one thread per
     instance); by default the largest of 256, 128, 64, 32 that still gives every SM of the card
-    a block (see ``default_block_dim``).
+    a block (see ``default_block_dim``). outcomes: accumulate what ``outcomes()`` reads at
+    every step (as sweeps do; off by default, it costs the step 2 to 5 %).
     """
 
     def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
                  preview: float = 0.08, fps: float | None = None, contact: ContactParams | None = None,
-                 max_keys: int = 16, max_pushes: int = 8, block_dim: int | None = None):
+                 max_keys: int = 16, max_pushes: int = 8, block_dim: int | None = None, outcomes: bool = False):
         if not isinstance(ch, Character):
             raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
         if int(num_instances) < 1:
@@ -120,7 +121,7 @@ class Simulation:
         P = self.max_pushes
         st.push_body = wp.full((n, P), -1, dtype=int, device=dev)
         st.push_force, st.push_start, st.push_end = z((n, P), wp.vec3), z((n, P)), z((n, P))
-        st.outcomes = z((n, oc.NOUT))
+        st.outcomes = z((n if outcomes else 0, oc.NOUT))
         self._npush = np.zeros(n, np.int64)
         self._st = st
         self._frame_buf = z((1, 1, 1))
@@ -355,6 +356,8 @@ class Simulation:
         muscle_peak (highest strain of any muscle, in [0, 1]), muscle_mean (time mean of the
         mean active strain over the actuated DOFs), work (muscle work, sum of |tau qd| dt, J).
         A failed instance's values stop where it was frozen."""
+        if self._st.outcomes.shape[0] == 0:
+            raise ValueError("this simulation does not track outcomes: create it with outcomes=True")
         o = self._st.outcomes.numpy().astype(float)
         samples = np.maximum(o[:, oc.SAMPLES], 1)
         com = o[:, oc.COM_X:oc.COM_X + 3]

@@ -109,7 +109,7 @@ class Plan:
         from .run import simulate_group
         from .scheduler import STATUS_NAMES
         group, pushes = self.batch(rows)
-        sim, sched = simulate_group(self.scene, group, pushes, device)
+        sim, sched = simulate_group(self.scene, group, pushes, device, outcomes=True)
         if sched is not None:
             sched.run(duration=self.scene.duration)
             status, stops = sched.status, sched.stops()
@@ -137,7 +137,7 @@ def fit_batch(plan: Plan, device=None, workers: int = 1) -> int:
     dev = wp.get_device(resolve_device(device))
     sizes = []
     for n in (64, 128):
-        sim, _ = simulate_group(plan.scene, *plan.batch(np.arange(n) % plan.spec.rows), dev)
+        sim, _ = simulate_group(plan.scene, *plan.batch(np.arange(n) % plan.spec.rows), dev, outcomes=True)
         sizes.append(sim.device_bytes())
     per = max((sizes[1] - sizes[0]) / 64, 1.0)
     free = dev.free_memory if dev.is_cuda else os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
