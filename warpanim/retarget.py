@@ -10,6 +10,9 @@ whose joints are the bodies). The clip is brought into the character's world:
   to the left hip, or shoulder to shoulder, in its rest pose) is the character's left;
 * scaled by the ratio of leg lengths (hip to knee to ankle) of the character and the skeleton
   in their rest poses, which also converts the file's units (cm, inches) to metres;
+  (these two read the bodies by the built-in humanoid's names, thigh_l, shin_l, foot_l,
+  upper_arm_l and their right twins; a character without them keeps the clip's heading and
+  scale)
 * the root body takes the root joint's orientation relative to the skeleton's rest pose.
 
 Then every frame is one instance of a batched inverse kinematics (``wa.ik``, on the device):
