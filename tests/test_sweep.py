@@ -137,8 +137,8 @@ def test_resume_runs_only_the_missing_batches(scene, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(self, rows, device)
     monkeypatch.setattr(sw.Plan, "run_batch", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        wa.sweep(scene, spec, tmp_path / "b", progress=False)
+    with pytest.raises(KeyboardInterrupt):  # one thread, so that "the second batch" is batch 1
+        wa.sweep(scene, spec, tmp_path / "b", devices=["cpu"], progress=False)
     assert sorted(p.name for p in (tmp_path / "b" / "batches").iterdir()) == ["b000000.npz"]
     assert not (tmp_path / "b" / "outcomes.parquet").exists()
     monkeypatch.setattr(sw.Plan, "run_batch", real)
