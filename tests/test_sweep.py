@@ -215,3 +215,28 @@ def test_several_devices_give_the_same_table(scene, tmp_path):
     two = wa.sweep(scene, spec, tmp_path / "two", devices=["cpu", "cpu"], progress=False).table
     for k in one:
         np.testing.assert_array_equal(two[k], one[k])
+
+
+def test_every_kind_of_key_lands_where_it_should(scene):
+    """Each swept key reaches the simulation: movement parameters, variation and each push field."""
+    spec = wa.parse_sweep({"method": "random", "samples": 5, "seed": 2, "params": {
+        "params.hold": {"range": [0.1, 0.3]}, "variation.body_scale": {"range": [0.9, 1.1]},
+        "variation.strength_scale": {"range": [0.5, 2.0], "log": True}, "push.force": {"range": [10, 90]},
+        "push.yaw": {"range": [0, 360]}, "push.at": {"range": [0.1, 0.3]}, "push.duration": {"range": [0.05, 0.2]}}},
+        "sweep")
+    plan = sw.Plan(scene, spec)
+    rows = np.array([4, 1, 3])
+    d = plan.design
+    group, (push,) = plan.batch(rows)
+    np.testing.assert_array_equal(group.params["hold"], d["params.hold"][rows])
+    np.testing.assert_array_equal(group.variation["body_scale"], d["variation.body_scale"][rows])
+    np.testing.assert_array_equal(group.variation["strength_scale"], d["variation.strength_scale"][rows])
+    np.testing.assert_allclose(np.linalg.norm(push.force, axis=1), d["push.force"][rows])
+    yaw = np.radians(d["push.yaw"][rows])
+    np.testing.assert_allclose(push.force[:, :2] / d["push.force"][rows, None], np.stack([np.cos(yaw), np.sin(yaw)], 1),
+                               atol=1e-12)
+    np.testing.assert_array_equal(push.at, d["push.at"][rows])
+    np.testing.assert_array_equal(push.duration, d["push.duration"][rows])
+    assert group.count == 3 and np.all(group.offsets == group.offsets[0])
+    s = d["variation.strength_scale"]
+    assert s.min() >= 0.5 and s.max() <= 2.0
