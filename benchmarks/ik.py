@@ -68,8 +68,7 @@ def mujoco_dls(ch, targets, i, iterations=200, damping=0.02, max_step=0.2, tol=1
                 rows.append(jr[:, 6:].copy())
                 errs.append(dq)
         e = np.concatenate(errs)
-        pos_ok = all(np.linalg.norm(x) < tol for x in errs[::1])
-        if pos_ok:
+        if all(np.linalg.norm(x) < tol for x in errs):
             break
         J = np.vstack(rows)
         step = J.T @ np.linalg.solve(J @ J.T + damping ** 2 * np.eye(len(e)), e)
@@ -92,7 +91,6 @@ def main(argv=None):
     wa.ik.solve(ch, problem(ch, 2), device=dev)  # compile
     lines = ["| N | warpanim us / pose | within 1 mm and 0.01 rad | MuJoCo CPU DLS us / pose (1 thread) | "
              "MuJoCo DLS within 1 mm |", "|---|---|---|---|---|"]
-    peer_t, peer_ok = None, None
     tg = problem(ch, 32, seed=1)
     t0 = time.perf_counter()
     errs = [mujoco_dls(ch, tg, i) for i in range(32)]
