@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import warpanim as wa
-from warpanim.extract import _spline_values, extract, fewest_keys, parse_tolerance, segment_cuts, write_movements
+from warpanim.extract import extract, fewest_keys, parse_tolerance, segment_cuts
+from warpanim.splines import values_at as _spline_values
 
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,7 @@ import numpy as np
 
 from .atomic import atomic_path
 from .character import Character
-from .splines import clamped_cubic
+from .splines import values_at
 
 CONTROL_LINKS = ("pelvis", "hand_l", "hand_r", "foot_l", "foot_r")
 FEET = {"left_foot": "foot_l", "right_foot": "foot_r"}
@@ -47,17 +47,6 @@ class Segment:
     error: float  # largest spline error over the segment's DOFs (rad or m)
 
 
-def _spline_values(t: np.ndarray, p0: float, v0: float, kt: np.ndarray, kv: np.ndarray) -> np.ndarray:
-    """The spline from (p0, v0) at 0 through keys (kt, kv), at rest after the last, at times t."""
-    knots = np.r_[0.0, kt]
-    coef = clamped_cubic(knots[None], np.r_[p0, kv][None], np.array([v0]))[0]
-    s = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(kt) - 1)
-    u = t - knots[s]
-    a, b, c, d = coef[s].T
-    out = a + b * u + c * u * u + d * u**3
-    return np.where(t >= kt[-1], kv[-1], out)
-
-
 def fewest_keys(t: np.ndarray, p: np.ndarray, v0: float, tolerance: float, max_keys: int = 16):
     """Keys (times, values) for one DOF over one segment: t [F] from 0, p [F] recorded, v0 the
     start velocity. Greedy: the last frame, then the frame of largest error, until every frame
@@ -67,18 +56,22 @@ def fewest_keys(t: np.ndarray, p: np.ndarray, v0: float, tolerance: float, max_k
     chosen = [len(t) - 1]
     while True:
         idx = np.array(sorted(chosen))
-        err = np.abs(_spline_values(t, p[0], v0, t[idx], p[idx]) - p)
+        err = np.abs(values_at(t, p[0], v0, t[idx], p[idx]) - p)
         worst = int(np.argmax(err))
         if err[worst] <= tolerance or len(chosen) >= max_keys or worst in chosen:
             return t[idx], p[idx], float(err[worst])
         chosen.append(worst)
 
 
-def _support(ch: Character, q: np.ndarray, contact_height: float) -> dict[str, np.ndarray]:
-    """Per foot group, [F] whether any of its support points is within contact_height of z = 0."""
+def _kinematics(ch: Character, q: np.ndarray) -> np.ndarray:
     from .dynamics import forward_kinematics
+    return forward_kinematics(ch, q).astype(float)  # [F, nbody, 7]
+
+
+def _support(ch: Character, x: np.ndarray, contact_height: float) -> dict[str, np.ndarray]:
+    """Per foot group, [F] whether any of its support points is within contact_height of z = 0
+    (x: the body poses [F, nbody, 7])."""
     from .rotations import qrot
-    x = forward_kinematics(ch, q).astype(float)  # [F, nbody, 7]
     out = {}
     for group, body in FEET.items():
         if body not in ch.body_names:
@@ -94,11 +87,14 @@ def _support(ch: Character, q: np.ndarray, contact_height: float) -> dict[str, n
 def segment_cuts(ch: Character, times: np.ndarray, q: np.ndarray, contact_height=0.02, speed=0.2,
                  min_segment=0.3) -> list[int]:
     """Frames where a segment starts (the first is 0)."""
-    from .dynamics import forward_kinematics
+    x = _kinematics(ch, q)
+    return _cuts(ch, times, x, _support(ch, x, contact_height), speed, min_segment)
+
+
+def _cuts(ch, times, x, support, speed, min_segment) -> list[int]:
     cuts = set()
-    for c in _support(ch, q, contact_height).values():
+    for c in support.values():
         cuts |= set((np.nonzero(c[1:] != c[:-1])[0] + 1).tolist())
-    x = forward_kinematics(ch, q).astype(float)
     dt = np.diff(times)[:, None]
     for body in CONTROL_LINKS:
         if body not in ch.body_names:
@@ -122,8 +118,9 @@ def extract(times, q, ch: Character, tolerance: float, contact_height: float = 0
         raise ValueError(f"need times [F] and q [F, {ch.nq}] with F >= 3, got {times.shape} and {q.shape}")
     if not tolerance > 0:
         raise ValueError(f"tolerance must be > 0, got {tolerance}")
-    cuts = segment_cuts(ch, times, q, contact_height, speed, min_segment) + [len(q) - 1]
-    support = _support(ch, q, contact_height)
+    x = _kinematics(ch, q)
+    support = _support(ch, x, contact_height)
+    cuts = _cuts(ch, times, x, support, speed, min_segment) + [len(q) - 1]
     qd = np.gradient(q, times, axis=0)
     touch = lambda f: tuple(g for g, c in support.items() if c[f])  # noqa: E731
 

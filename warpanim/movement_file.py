@@ -289,7 +289,7 @@ class TomlMovement(ElementaryMovement):
         """Keys for the DOFs of one [[reach]]: the pose that brings the body's point to each
         position in turn, by inverse kinematics from the state at the start (warpanim.ik)."""
         from . import ik
-        from .rotations import qrot
+        from .rotations import about_z, qrot
         n = len(state.q)
         ev = lambda x: np.broadcast_to(np.asarray(x(env), float), (n,))  # noqa: E731
         times = np.stack([ev(x) for x in te], 1)
@@ -298,8 +298,7 @@ class TomlMovement(ElementaryMovement):
         if frame == "character" and ch.free_root:  # from the root, turned with its heading
             w, x, y, z = state.q[:, 3:7].astype(float).T
             yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-            turn = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], 1)
-            pos = state.q[:, None, :3].astype(float) + qrot(turn[:, None], pos)
+            pos = state.q[:, None, :3].astype(float) + qrot(about_z(yaw)[:, None], pos)
         q = state.q.astype(float)
         cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in dofs]
         vals = np.zeros((n, len(pe), len(dofs)))

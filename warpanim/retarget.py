@@ -69,16 +69,11 @@ def _to_z_up(P, W):
     return P @ C, np.einsum("ba,...bc,cd->...ad", C, W, C)
 
 
-def _yaw(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
 def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations: int = 200) -> Retargeted:
     """The clip's motion as q [F, nq] of the character (see the module docstring)."""
     from . import ik
     from .dynamics import forward_kinematics
-    from .rotations import matrix, quat_from_matrix
+    from .rotations import about_z, matrix, quat_from_matrix
     idx = {name.split(":")[-1]: j for j, name in enumerate(clip.names)}  # "mixamorig:Hips" is Hips
     missing = [j for j in joint_map if j not in idx]
     if missing:
@@ -96,14 +91,12 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
     x0 = forward_kinematics(ch, ch.rest_pose()[:1]).astype(float)[0]  # [nbody, 7]
     ours = {b: x0[k, :3] for k, b in enumerate(ch.body_names)}
 
-    def pair(left, right):
-        return (left in joint_of and right in joint_of) and (P0[joint_of[left]] - P0[joint_of[right]],
-                                                             ours[left] - ours[right])
-    lr = pair("thigh_l", "thigh_r") or pair("upper_arm_l", "upper_arm_r")
     yaw = np.eye(3)
-    if lr:
-        a = np.arctan2(lr[1][1], lr[1][0]) - np.arctan2(lr[0][1], lr[0][0])
-        yaw = _yaw(a)
+    for left, right in (("thigh_l", "thigh_r"), ("upper_arm_l", "upper_arm_r")):
+        if left in joint_of and right in joint_of:
+            theirs, mine = P0[joint_of[left]] - P0[joint_of[right]], ours[left] - ours[right]
+            yaw = matrix(about_z(np.arctan2(mine[1], mine[0]) - np.arctan2(theirs[1], theirs[0])))
+            break
     scale = 1.0
     for side in ("l", "r"):
         chain = [f"thigh_{side}", f"shin_{side}", f"foot_{side}"]
@@ -114,6 +107,7 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
             break
     world = lambda p: (p * scale) @ yaw.T  # noqa: E731
     F = len(clip.frames)
+    children = {j: [c for c in range(len(clip.names)) if clip.parent[c] == j] for j in range(len(clip.names))}
 
     def rotation(j, b):
         """Body b's world orientation from joint j's, relative to both rest poses [F, 4]."""
@@ -121,7 +115,7 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
 
     def far_end(j):
         """Where joint j's bone ends: its one child joint, else its End Site; ([F, 3], rest [3]) or None."""
-        kids = [c for c in range(len(clip.names)) if clip.parent[c] == j]
+        kids = children[j]
         if len(kids) == 1:
             return P[:, kids[0]], P0[kids[0]]
         if not kids and j in clip.end_sites:
@@ -132,12 +126,13 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
     def aligned(j, b):
         """Whether joint j's bone points where body b's does in the rest poses (within 15 deg):
         then the joint's rotation from its rest carries over to the body."""
-        kids = [c for c in range(len(clip.names)) if clip.parent[c] == j and c in body_of]
+        kids = [c for c in children[j] if c in body_of]
+        end = far_end(j) if not kids else None
         if len(kids) == 1:
             u, w = P0[kids[0]] - P0[j], ours[body_of[kids[0]]] - ours[b]
-        elif not kids and far_end(j) is not None:
+        elif end is not None:
             k = ch.body_names.index(b)
-            u, w = far_end(j)[1] - P0[j], matrix(x0[k, 3:]) @ end_site(ch, k + 1)
+            u, w = end[1] - P0[j], matrix(x0[k, 3:]) @ end_site(ch, k + 1)
         else:
             return False
         u = yaw @ u
@@ -148,9 +143,10 @@ def retarget(clip: Clip, ch: Character, joint_map: dict, device=None, iterations
         targets.append(ik.Target(b, world(P[:, j]), orientation=rotation(j, b) if aligned(j, b) else None))
     # far ends of the feet and the head: their one child joint or end site
     for b in ("foot_l", "foot_r", "head"):
-        if b in joint_of and far_end(joint_of[b]) is not None:
+        end = far_end(joint_of[b]) if b in joint_of else None
+        if end is not None:
             j = joint_of[b]
-            far, far0 = far_end(j)
+            far, far0 = end
             local = matrix(x0[ch.body_names.index(b), 3:]).T @ (world(far0 - P0[j]))
             targets.append(ik.Target(b, world(far), point=tuple(local)))
     # the root: its joint's orientation relative to the rest pose, carried onto the character's rest

@@ -27,7 +27,7 @@ from .kernels.conditions import Programs, Slots
 from .kernels import outcomes as oc
 from .kernels.step import State, gather_state_kernel, sense_kernel, set_keys_kernel, step_kernel
 from .muscles import make_muscles
-from .splines import clamped_cubic
+from .splines import from_state
 
 
 @dataclasses.dataclass
@@ -230,8 +230,7 @@ class Simulation:
             if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
                 raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
             p0 = q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]
-            knots = np.hstack([np.zeros((n, 1)), times])
-            coef = clamped_cubic(knots, np.hstack([p0[:, None], values]), qd[:, k])
+            knots, coef = from_state(p0, qd[:, k], times, values)
             floats[:, c, :K] = now[:, None] + knots[:, :-1]
             floats[:, c, S:S + 4 * K] = coef.reshape(n, 4 * K)
             floats[:, c, 5 * S] = values[:, -1]

@@ -33,6 +33,25 @@ def clamped_cubic(t: np.ndarray, p: np.ndarray, v0: np.ndarray) -> np.ndarray:
     return np.stack([p[:, :-1], m0, (3 * delta - 2 * m0 - m1) / h, (m0 + m1 - 2 * delta) / h**2], axis=-1)
 
 
+def from_state(p0, v0, times, values) -> tuple[np.ndarray, np.ndarray]:
+    """The ideal trajectory of a DOF as warpanim builds it: from its state (p0 [N], v0 [N]) now
+    through keys at times [N, K] (s from now) with values [N, K], at rest on the last. Returns
+    knots [N, K+1] (s from now, starting at 0) and coefficients [N, K, 4]."""
+    knots = np.hstack([np.zeros((len(times), 1)), times])
+    return knots, clamped_cubic(knots, np.hstack([np.asarray(p0, float)[:, None], values]), v0)
+
+
+def values_at(t: np.ndarray, p0: float, v0: float, times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """One DOF's ideal trajectory (``from_state``) at times t [F] (s from now): the spline, then
+    the last key's value held."""
+    knots, coef = from_state([p0], [v0], np.asarray(times, float)[None], np.asarray(values, float)[None])
+    knots, coef = knots[0], coef[0]
+    s = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(times) - 1)
+    u = t - knots[s]
+    a, b, c, d = coef[s].T
+    return np.where(t >= times[-1], values[-1], a + b * u + c * u * u + d * u**3)
+
+
 def evaluate(coef: np.ndarray, t: np.ndarray, x: float) -> np.ndarray:
     """Reference evaluation (p, p', p'') [N, 3] of splines at local time x; for the tests."""
     out = np.zeros((len(coef), 3))
