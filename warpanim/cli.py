@@ -155,10 +155,8 @@ def _motions(args, parser) -> int:
             print(f"{name:24s} {kind:10s} {m.doc}")
         return 0
     if args.name not in lib:
-        import difflib
-        close = difflib.get_close_matches(args.name or "", list(lib), n=1)
-        print(f"no movement '{args.name}'" + (f"; did you mean '{close[0]}'?" if close else
-                                               f" (movements: {', '.join(lib)})"), file=sys.stderr)
+        from .suggest import did_you_mean
+        print(f"no movement '{args.name}'" + did_you_mean(args.name or "", lib, "movements"), file=sys.stderr)
         return 2
     m = lib[args.name]
     print(f"{m.name}: {m.doc}")

@@ -77,10 +77,8 @@ def _apply_file(t, path, dof_names):
             raise MuscleTableError(f"{path}: [{where}] matches no DOF")
         for key, value in values.items():
             if key not in KEYS:
-                import difflib
-                close = difflib.get_close_matches(key, sorted(KEYS), n=1)
-                hint = f"; did you mean '{close[0]}'?" if close else f" (allowed: {', '.join(sorted(KEYS))})"
-                raise MuscleTableError(f"{path}: [{where}] unknown key '{key}'{hint}")
+                from .suggest import did_you_mean
+                raise MuscleTableError(f"{path}: [{where}] unknown key '{key}'{did_you_mean(key, sorted(KEYS))}")
             if not isinstance(value, (int, float)) or isinstance(value, bool):
                 raise MuscleTableError(f"{path}: [{where}] {key} must be a number, got {value!r}")
             t[key][..., idx] = float(value)

@@ -120,10 +120,8 @@ def resolve_params(params: dict[str, Param], values: dict | None, n: int, owner:
     values = dict(values or {})
     unknown = sorted(set(values) - set(params))
     if unknown:
-        import difflib
-        close = difflib.get_close_matches(unknown[0], list(params), n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else f" (parameters: {', '.join(params) or 'none'})"
-        raise ParamError(f"{owner}: unknown parameter '{unknown[0]}'{hint}")
+        from .suggest import did_you_mean
+        raise ParamError(f"{owner}: unknown parameter '{unknown[0]}'{did_you_mean(unknown[0], params, 'parameters')}")
     out = {}
     for name, p in params.items():
         try:

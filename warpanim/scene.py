@@ -15,7 +15,6 @@ simulates it. Every key is documented in docs/scenes.md.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import pathlib
 import re
 import tomllib
@@ -23,6 +22,7 @@ import tomllib
 import numpy as np
 
 from .rotations import about_y, about_z, qmul
+from .suggest import did_you_mean
 
 VERSION = 1
 
@@ -112,9 +112,7 @@ class _Checker:
             return {}
         for k in d:
             if k not in allowed:
-                close = difflib.get_close_matches(k, sorted(allowed), n=1)
-                hint = f"; did you mean '{close[0]}'?" if close else f" (allowed: {', '.join(sorted(allowed))})"
-                self.add(f"{key}.{k}" if key else k, f"unknown key{hint}")
+                self.add(f"{key}.{k}" if key else k, f"unknown key{did_you_mean(k, sorted(allowed))}")
         return d
 
     def number(self, d, k, key, default=None, lo=None, hi=None, lo_open=False, integer=False):
@@ -420,8 +418,6 @@ def _script_movement(script: dict, scene_path: pathlib.Path, key: str):
     if ref in lib:
         return lib[ref]
     if not ref.endswith(".toml"):
-        import difflib
-        close = difflib.get_close_matches(ref, list(lib), n=1)
-        raise MovementError(f"no library movement '{ref}'" + (f"; did you mean '{close[0]}'?" if close else
-                            f" (library: {', '.join(lib)}; or a .toml file beside the scene)"))
+        raise MovementError(f"no library movement '{ref}'" + did_you_mean(ref, lib, "library",
+                                                                          extra="; or a .toml file beside the scene"))
     return load_movement(scene_path.parent / ref, lib)

@@ -27,6 +27,8 @@ import re
 
 import numpy as np
 
+from .suggest import did_you_mean
+
 METHODS = ("grid", "random", "lhs")
 VARIATION = ("body_scale", "mass_scale", "strength_scale")
 PUSH_FIELDS = {"force": "N, its magnitude", "yaw": "degrees, its horizontal direction from +X",
@@ -195,11 +197,8 @@ def check_axis(axis: Axis, group, pushes: list, where: str):
         from .compound import as_compound
         known = as_compound(group.movement).param_dict
         if name not in known:
-            import difflib
-            close = difflib.get_close_matches(name, list(known), n=1)
             raise SweepError(f"{where}: movement '{group.movement.name}' has no parameter '{name}'"
-                             + (f"; did you mean 'params.{close[0]}'?" if close else
-                                f" (parameters: {', '.join(known) or 'none'})"))
+                             + did_you_mean(name, known, "parameters", prefix="params."))
         p = known[name]
         if p.type == "vector":
             raise SweepError(f"{where}: '{name}' is a vector parameter; sweep a scalar one")
@@ -249,10 +248,7 @@ def parse_sweep(table: dict, where: str, overrides: dict | None = None, **settin
     allowed = {"group", "method", "samples", "seed", "replicates", "batch", "params"}
     for k in table:
         if k not in allowed:
-            import difflib
-            close = difflib.get_close_matches(k, sorted(allowed), n=1)
-            raise SweepError(f"{where}.{k}: unknown key" + (f"; did you mean '{close[0]}'?" if close else
-                                                            f" (allowed: {', '.join(sorted(allowed))})"))
+            raise SweepError(f"{where}.{k}: unknown key{did_you_mean(k, sorted(allowed))}")
     get = lambda k, default: settings[k] if settings.get(k) is not None else table.get(k, default)  # noqa: E731
     method = get("method", "grid")
     if method not in METHODS:
