@@ -68,6 +68,84 @@ def _residual(m: Model, d: Data, i: int, tgt_body: wp.array(dtype=int), tgt_poin
             r = r + 3
 
 
+@wp.func
+def jacobian(m: Model, d: Data, i: int, movable: wp.array(dtype=int), tgt_body: wp.array(dtype=int),
+             tgt_point: wp.array(dtype=wp.vec3), tgt_orient: wp.array(dtype=int), J: wp.array3d(dtype=float)):
+    """J[i] [M, nv]: the targets' rows over the movable DOFs of each body and its ancestors."""
+    for r in range(J.shape[1]):
+        for k in range(m.nv):
+            J[i, r, k] = 0.0
+    r = int(0)
+    for t in range(tgt_body.shape[0]):
+        b = tgt_body[t]
+        p = d.xpos[b, i] + wp.quat_rotate(d.xquat[b, i], tgt_point[t])
+        c = d.xorigin[m.body_root[b], i]
+        bb = b
+        while bb > 0:
+            for k in range(m.body_dofadr[bb], m.body_dofadr[bb] + m.body_dofnum[bb]):
+                if movable[k] != 0:
+                    w = wp.spatial_top(d.cdof[k, i])
+                    v = wp.spatial_bottom(d.cdof[k, i]) + wp.cross(w, p - c)
+                    for a in range(3):
+                        J[i, r + a, k] = v[a]
+                    if tgt_orient[t] != 0:
+                        for a in range(3):
+                            J[i, r + 3 + a, k] = w[a]
+            bb = m.body_parent[bb]
+        r = r + 3
+        if tgt_orient[t] != 0:
+            r = r + 3
+
+
+@wp.func
+def damped_cholesky(J: wp.array3d(dtype=float), i: int, nv: int, damping: float, A: wp.array3d(dtype=float)):
+    """A[i] = the lower Cholesky factor of J J^T + damping^2 I (M x M)."""
+    M = J.shape[1]
+    for a in range(M):
+        for b in range(a + 1):
+            s = float(0.0)
+            for k in range(nv):
+                s = s + J[i, a, k] * J[i, b, k]
+            if a == b:
+                s = s + damping * damping
+            A[i, a, b] = s
+    for a in range(M):
+        for b in range(a + 1):
+            s = A[i, a, b]
+            for k in range(b):
+                s = s - A[i, a, k] * A[i, b, k]
+            if a == b:
+                A[i, a, a] = wp.sqrt(wp.max(s, 1.0e-12))
+            else:
+                A[i, a, b] = s / A[i, b, b]
+
+
+@wp.func
+def advance(m: Model, i: int, q: wp.array2d(dtype=float), dq: wp.array2d(dtype=float), scale: float,
+            movable: wp.array(dtype=int), lower: wp.array(dtype=float), upper: wp.array(dtype=float)):
+    """q[i] += scale dq[i]: a free joint's orientation by the exponential map of its body-frame
+    step (only if it may move), every other joint clamped to its range."""
+    for j in range(m.njnt):
+        a = m.jnt_qposadr[j]
+        da = m.jnt_dofadr[j]
+        if m.jnt_type[j] == FREE:
+            if movable[da] == 0:
+                continue
+            for k in range(3):
+                q[i, a + k] = q[i, a + k] + scale * dq[i, da + k]
+            w = wp.vec3(dq[i, da + 3], dq[i, da + 4], dq[i, da + 5]) * scale
+            rot = wp.quat(q[i, a + 4], q[i, a + 5], q[i, a + 6], q[i, a + 3])
+            ang = wp.length(w)
+            if ang > 0.0:
+                rot = wp.normalize(rot * wp.quat_from_axis_angle(w / ang, ang))
+            q[i, a + 3] = rot[3]
+            q[i, a + 4] = rot[0]
+            q[i, a + 5] = rot[1]
+            q[i, a + 6] = rot[2]
+        else:
+            q[i, a] = wp.clamp(q[i, a] + scale * dq[i, da], lower[da], upper[da])
+
+
 @wp.kernel
 def ik_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), movable: wp.array(dtype=int),
               lower: wp.array(dtype=float), upper: wp.array(dtype=float),
@@ -92,115 +170,55 @@ def ik_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), movable: wp.array(d
                 done = 0
         if done == 1 or it == iterations:
             break
-        # Jacobian rows of each target over the DOFs of its body and its ancestors
-        for r0 in range(M):
-            for k0 in range(m.nv):
-                J[i, r0, k0] = 0.0
-        r = int(0)
-        for t in range(T):
-            b = tgt_body[t]
-            p = d.xpos[b, i] + wp.quat_rotate(d.xquat[b, i], tgt_point[t])
-            c = d.xorigin[m.body_root[b], i]
-            bb = b
-            while bb > 0:
-                for k in range(m.body_dofadr[bb], m.body_dofadr[bb] + m.body_dofnum[bb]):
-                    if movable[k] != 0:
-                        w = wp.spatial_top(d.cdof[k, i])
-                        v = wp.spatial_bottom(d.cdof[k, i]) + wp.cross(w, p - c)
-                        for c0 in range(3):
-                            J[i, r + c0, k] = v[c0]
-                        if tgt_orient[t] != 0:
-                            for c1 in range(3):
-                                J[i, r + 3 + c1, k] = w[c1]
-                bb = m.body_parent[bb]
-            r = r + 3
-            if tgt_orient[t] != 0:
-                r = r + 3
+        jacobian(m, d, i, movable, tgt_body, tgt_point, tgt_orient, J)
         # two passes: the second without the DOFs at a limit that the first pushed past it
         for pass_ in range(2):
-            # A = J J^T + lambda^2 I, Cholesky in place (lower), y = A^-1 e
-            for ra in range(M):
-                for rb in range(ra + 1):
-                    s1 = float(0.0)
-                    for k1 in range(m.nv):
-                        s1 = s1 + J[i, ra, k1] * J[i, rb, k1]
-                    if ra == rb:
-                        s1 = s1 + damping * damping
-                    A[i, ra, rb] = s1
-            for ca in range(M):
-                for cb in range(ca + 1):
-                    s2 = A[i, ca, cb]
-                    for k2 in range(cb):
-                        s2 = s2 - A[i, ca, k2] * A[i, cb, k2]
-                    if ca == cb:
-                        A[i, ca, ca] = wp.sqrt(wp.max(s2, 1.0e-12))
-                    else:
-                        A[i, ca, cb] = s2 / A[i, cb, cb]
+            damped_cholesky(J, i, m.nv, damping, A)
             cholesky_solve(A, i, M, e, y)
-            for k5 in range(m.nv):
-                s5 = float(0.0)
-                for r5 in range(M):
-                    s5 = s5 + J[i, r5, k5] * y[i, r5]
-                dq[i, k5] = s5
+            for k in range(m.nv):  # dq = J^T y
+                s = float(0.0)
+                for r in range(M):
+                    s = s + J[i, r, k] * y[i, r]
+                dq[i, k] = s
             if pass_ == 1:
                 break
             locked = int(0)
-            for j2 in range(m.njnt):
-                if m.jnt_type[j2] != FREE:
-                    k7 = m.jnt_dofadr[j2]
-                    x7 = q[i, m.jnt_qposadr[j2]]
-                    if (x7 <= lower[k7] + 1.0e-6 and dq[i, k7] < 0.0) or (x7 >= upper[k7] - 1.0e-6 and dq[i, k7] > 0.0):
-                        for r7 in range(M):
-                            J[i, r7, k7] = 0.0
+            for j in range(m.njnt):
+                if m.jnt_type[j] != FREE:
+                    k = m.jnt_dofadr[j]
+                    x = q[i, m.jnt_qposadr[j]]
+                    if (x <= lower[k] + 1.0e-6 and dq[i, k] < 0.0) or (x >= upper[k] - 1.0e-6 and dq[i, k] > 0.0):
+                        for r in range(M):
+                            J[i, r, k] = 0.0
                         locked = 1
             if locked == 0:
                 break
         # in the first half of the iterations, a small pull of the free DOFs toward mid-range,
         # projected off the targets' rows: it chooses among redundant poses and lifts a chain
-        # off a straight, singular limit
-        for j3 in range(m.njnt):
-            if m.jnt_type[j3] != FREE:
-                k9 = m.jnt_dofadr[j3]
-                zk = float(0.0)
-                if movable[k9] != 0 and 2 * it < iterations:  # the second half converges the targets alone
-                    zk = null_gain * (0.5 * (lower[k9] + upper[k9]) - q[i, m.jnt_qposadr[j3]])
-                y2[i, k9] = zk
-        for r8 in range(M):
-            s8 = float(0.0)
-            for k10 in range(m.nv):
-                s8 = s8 + J[i, r8, k10] * y2[i, k10]
-            e[i, r8] = s8
+        # off a straight, singular limit. y2 = the pull z; e = J z; then A^-1 J z; dq += z - J^T A^-1 J z
+        for j in range(m.njnt):
+            if m.jnt_type[j] != FREE:
+                k = m.jnt_dofadr[j]
+                z = float(0.0)
+                if movable[k] != 0 and 2 * it < iterations:  # the second half converges the targets alone
+                    z = null_gain * (0.5 * (lower[k] + upper[k]) - q[i, m.jnt_qposadr[j]])
+                y2[i, k] = z
+        for r in range(M):
+            s = float(0.0)
+            for k in range(m.nv):
+                s = s + J[i, r, k] * y2[i, k]
+            e[i, r] = s
         cholesky_solve(A, i, M, e, e)
-        for k13 in range(m.nv):
-            s11 = y2[i, k13]
-            for r9 in range(M):
-                s11 = s11 - J[i, r9, k13] * e[i, r9]
-            dq[i, k13] = dq[i, k13] + s11
         big = float(0.0)
-        for k8 in range(m.nv):
-            big = wp.max(big, wp.abs(dq[i, k8]))
+        for k in range(m.nv):
+            s = y2[i, k]
+            for r in range(M):
+                s = s - J[i, r, k] * e[i, r]
+            dq[i, k] = dq[i, k] + s
+            big = wp.max(big, wp.abs(dq[i, k]))
         scale = float(1.0)
         if big > max_step:
             scale = max_step / big
-        # advance and clamp
-        for j in range(m.njnt):
-            a = m.jnt_qposadr[j]
-            da = m.jnt_dofadr[j]
-            if m.jnt_type[j] == FREE:
-                if movable[da] == 0:
-                    continue
-                for k6 in range(3):
-                    q[i, a + k6] = q[i, a + k6] + scale * dq[i, da + k6]
-                w = wp.vec3(dq[i, da + 3], dq[i, da + 4], dq[i, da + 5]) * scale
-                rot = wp.quat(q[i, a + 4], q[i, a + 5], q[i, a + 6], q[i, a + 3])
-                ang = wp.length(w)
-                if ang > 0.0:
-                    rot = wp.normalize(rot * wp.quat_from_axis_angle(w / ang, ang))  # body-frame angular step
-                q[i, a + 3] = rot[3]
-                q[i, a + 4] = rot[0]
-                q[i, a + 5] = rot[1]
-                q[i, a + 6] = rot[2]
-            else:
-                q[i, a] = wp.clamp(q[i, a] + scale * dq[i, da], lower[da], upper[da])
+        advance(m, i, q, dq, scale, movable, lower, upper)
         it = it + 1
     used[i] = it
