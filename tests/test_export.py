@@ -77,75 +77,17 @@ def test_usd_two_models_side_by_side(result, tmp_path):
     assert tuple(color[0]) == pytest.approx(wa.usd.STATUS_COLOR[2])  # the failed instance stands out
 
 
-def _read_bvh(text):
-    """A minimal BVH reader: joints (name, parent, offset, channels) and the motion table."""
-    tok = text.split()
-    joints, stack, k = [], [], 0
-    while tok[k] != "MOTION":
-        if tok[k] in ("ROOT", "JOINT"):
-            joints.append({"name": tok[k + 1], "parent": stack[-1] if stack else -1})
-            k += 2
-        elif tok[k] == "End":
-            joints.append({"name": None, "parent": stack[-1]})
-            k += 2
-        elif tok[k] == "{":
-            stack.append(len(joints) - 1)
-            k += 1
-        elif tok[k] == "}":
-            stack.pop()
-            k += 1
-        elif tok[k] == "OFFSET":
-            joints[stack[-1]]["offset"] = np.array(tok[k + 1:k + 4], float)
-            k += 4
-        elif tok[k] == "CHANNELS":
-            n = int(tok[k + 1])
-            joints[stack[-1]]["channels"] = tok[k + 2:k + 2 + n]
-            k += 2 + n
-        else:
-            k += 1
-    frames, dt = int(tok[k + 2]), float(tok[k + 5])
-    data = np.array(tok[k + 6:], float).reshape(frames, -1)
-    return [j for j in joints if j["name"]], joints, data, dt
-
-
-def _axis(a, angle):
-    c, s = np.cos(angle), np.sin(angle)
-    return {"X": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]), "Y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
-            "Z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[a]
-
-
-def _bvh_fk(named, alljoints, row):
-    """World positions of the named joints for one frame, in BVH axes."""
-    world, col = {}, 0
-    for idx, j in enumerate(alljoints):
-        if not j["name"]:
-            continue
-        t, R = j["offset"].copy(), np.eye(3)
-        for ch in j.get("channels", []):
-            v = row[col]
-            col += 1
-            if ch.endswith("position"):
-                t["XYZ".index(ch[0])] = v
-            else:
-                R = R @ _axis(ch[0], np.radians(v))
-        if j["parent"] < 0:
-            world[idx] = (t, R)
-        else:
-            pt, pR = world[j["parent"]]
-            world[idx] = (pt + pR @ t, pR @ R)
-    return np.array([world[idx][0] for idx, j in enumerate(alljoints) if j["name"]])
-
-
 def test_bvh_reads_back_to_the_same_motion(result, tmp_path):
     for i in (0, 1):
         path = tmp_path / f"i{i}.bvh"
         wa.export_bvh(result, path, instance=i)
-        named, alljoints, data, dt = _read_bvh(path.read_text())
-        assert [j["name"] for j in named] == result.character.body_names
-        assert dt == pytest.approx(1 / 30, abs=1e-6) and len(data) == len(result.times)
-        for f in range(len(data)):
+        clip = wa.read_bvh(path)  # checked against analytic rotations in test_bvh_import.py
+        assert clip.names == result.character.body_names
+        assert clip.frame_time == pytest.approx(1 / 30, abs=1e-6) and len(clip.frames) == len(result.times)
+        positions, _ = clip.world()
+        for f in range(len(clip.frames)):
             fk = wa.dynamics.forward_kinematics(result.character, result.q[f])[i, :, :3]
-            np.testing.assert_allclose(_bvh_fk(named, alljoints, data[f]), fk @ Z_UP_TO_Y_UP.T, atol=2e-5)
+            np.testing.assert_allclose(positions[f], fk @ Z_UP_TO_Y_UP.T, atol=2e-5)
 
 
 def test_npz_round_trip(result, tmp_path):
