@@ -26,6 +26,7 @@ import warp as wp
 
 import warpanim as wa
 from warpanim._warp import resolve_device
+from warpanim.simulation import default_block_dim
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -54,6 +55,11 @@ def main(argv=None):
     spec = lambda n, b: wa.parse_sweep(table, "sweep", samples=n, batch=b)  # noqa: E731
     wa.sweep(scene, spec(256, 256), tmp / "warmup", devices=[dev], progress=False)
     fit = sweep_mod.fit_batch(sweep_mod.Plan(scene, spec(variants, 0)), dev)
+    compile_s = {}  # the step's module at each batch's CUDA block size, compiled before it is timed
+    for b in batches:
+        t0 = time.perf_counter()
+        wp.load_module("warpanim.kernels.step", device=dev, block_dim=default_block_dim(b, dev))
+        compile_s[b] = time.perf_counter() - t0
     lines = ["| batch | batches | wall (s) | variants / s | char-s / s | done | failed | running |",
              "|---|---|---|---|---|---|---|---|"]
     for b in batches:
@@ -74,6 +80,8 @@ def main(argv=None):
         if mw:
             peers.append(f"MuJoCo Warp step (passive, nworld = {max(batches):,}, dt = {mw[1] * 1e3:g} ms): "
                          f"{max(batches) / (duration / mw[1] * mw[0]):,.0f} variants / s")
+    lines += ["", "Step compiled before timing, per block size (s; about 0 when Warp's kernel cache has it): "
+              + ", ".join(f"{default_block_dim(b, dev)} threads {compile_s[b]:.1f}" for b in batches)]
     lines += ["", f"Memory fit (half the free device memory, measured on a probe): {fit:,} instances per batch.", ""]
     lines += [f"- {x}" for x in peers]
     name = wp.get_device(dev).name if cuda else "CPU (1 thread)"

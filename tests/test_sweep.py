@@ -131,11 +131,11 @@ def test_resume_runs_only_the_missing_batches(scene, tmp_path, monkeypatch):
     calls = []
     real = sw.Plan.run_batch
 
-    def interrupted(self, rows, device=None):
+    def interrupted(self, rows, device=None, batch_size=None):
         calls.append(rows[0])
         if len(calls) == 2:
             raise KeyboardInterrupt
-        return real(self, rows, device)
+        return real(self, rows, device, batch_size)
     monkeypatch.setattr(sw.Plan, "run_batch", interrupted)
     with pytest.raises(KeyboardInterrupt):  # one thread, so that "the second batch" is batch 1
         wa.sweep(scene, spec, tmp_path / "b", devices=["cpu"], progress=False)

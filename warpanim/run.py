@@ -126,7 +126,8 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
     return SceneRun(scene, results, time.perf_counter() - t0, written, reasons)
 
 
-def simulate_group(scene: Scene, g, pushes: list, device=None, fps=None, outcomes: bool = False):
+def simulate_group(scene: Scene, g, pushes: list, device=None, fps=None, outcomes: bool = False,
+                   block_dim: int | None = None):
     """The Simulation of one character group (the scene's gravity, contact, dt; the group's
     variation, placement and heading; the given pushes) and its Scheduler (None without a
     script), ready to run."""
@@ -134,7 +135,8 @@ def simulate_group(scene: Scene, g, pushes: list, device=None, fps=None, outcome
     var = {k: v for k, v in g.variation.items() if v is not None}
     if var:
         ch = ch.with_variants(**var)
-    sim = Simulation(ch, g.count, dt=scene.dt, device=device, fps=fps, contact=scene.contact, outcomes=outcomes)
+    sim = Simulation(ch, g.count, dt=scene.dt, device=device, fps=fps, contact=scene.contact, outcomes=outcomes,
+                     block_dim=block_dim)
     q = sim.q.copy()
     if ch.free_root:
         q[:, 3:7] = qmul(about_z(g.heading), q[:, 3:7])

@@ -104,12 +104,16 @@ class Plan:
                                     heading=g.heading[rows], variation=variation, params=params)
         return group, pushes
 
-    def run_batch(self, rows: np.ndarray, device=None) -> dict:
-        """Simulate these rows; their outcome columns."""
+    def run_batch(self, rows: np.ndarray, device=None, batch_size: int | None = None) -> dict:
+        """Simulate these rows; their outcome columns. batch_size: the sweep's batch size; every
+        batch, the shorter last one included, then launches the step with the same CUDA block size,
+        so the step compiles once per sweep (a new block size costs minutes of CUDA compilation)."""
         from .run import simulate_group
         from .scheduler import STATUS_NAMES
+        from .simulation import default_block_dim
         group, pushes = self.batch(rows)
-        sim, sched = simulate_group(self.scene, group, pushes, device, outcomes=True)
+        block = default_block_dim(batch_size or len(rows), device)
+        sim, sched = simulate_group(self.scene, group, pushes, device, outcomes=True, block_dim=block)
         if sched is not None:
             sched.run(duration=self.scene.duration)
             status, stops = sched.status, sched.stops()
@@ -170,7 +174,7 @@ def sweep(scene_path, spec: SweepSpec, out_dir, backend: str = "local", devices=
               f"{len(starts)} batches of {B:,}; {len(starts) - len(todo)} already done", file=out, flush=True)
     rows_of = lambda b: np.arange(starts[b], min(starts[b] + B, spec.rows))  # noqa: E731
     if backend == "local":
-        _run_local(plan, todo, rows_of, out_dir, devices, progress, out, t0)
+        _run_local(plan, todo, rows_of, B, out_dir, devices, progress, out, t0)
     elif backend == "ray":
         from .sweep_ray import run_ray
         run_ray(meta, todo, rows_of, out_dir, workers, progress, out, ray_address)
@@ -217,7 +221,7 @@ def save_batch(out_dir: pathlib.Path, b: int, cols: dict):
             np.savez(f, **cols)
 
 
-def _run_local(plan, todo, rows_of, out_dir, devices, progress, out, t0):
+def _run_local(plan, todo, rows_of, B, out_dir, devices, progress, out, t0):
     """The batches in this process: one thread per entry of devices (a device may appear
     several times), each taking the next batch."""
     lock, queue, errors, finished = threading.Lock(), list(todo), [], [0]
@@ -229,7 +233,7 @@ def _run_local(plan, todo, rows_of, out_dir, devices, progress, out, t0):
                     return
                 b = queue.pop(0)
             try:
-                save_batch(out_dir, b, plan.run_batch(rows_of(b), dev))
+                save_batch(out_dir, b, plan.run_batch(rows_of(b), dev, B))
             except BaseException as e:  # stop the others; re-raised below
                 errors.append(e)
                 return

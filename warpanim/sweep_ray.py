@@ -29,6 +29,7 @@ class SweepWorker:
         from .sweep import Plan
         from .sweep_spec import SweepSpec
         self.plan = Plan(meta["scene"], SweepSpec.from_dict(meta["spec"]), meta["seed"])
+        self.batch_size = meta["batch_size"]
         self.device = "cuda:0" if ray.get_gpu_ids() else "cpu"  # Ray sets CUDA_VISIBLE_DEVICES per actor
 
     def run(self, b: int, start: int, stop: int) -> dict:
@@ -38,7 +39,7 @@ class SweepWorker:
             if not marker.exists():
                 marker.touch()
                 os._exit(1)
-        return self.plan.run_batch(np.arange(start, stop), self.device)
+        return self.plan.run_batch(np.arange(start, stop), self.device, self.batch_size)
 
 
 def run_ray(meta, todo, rows_of, out_dir, workers, progress, out, address=None):
