@@ -165,6 +165,8 @@ def _motions(args, parser) -> int:
         print(f"  {p.name:12s} {p.type:7s} {p.describe_domain():16s} default {p.default!r} {p.unit}  {p.doc}")
     if isinstance(m, CompoundMovement):
         print("parts: " + ", ".join(n.path for n in m.nodes))
+        for a, b, names in m.transitions:
+            print(f"transition inserted between '{a}' and '{b}': {', '.join(names)}")
     else:
         import numpy as np
         print("DOFs: " + ", ".join(m.dofs))

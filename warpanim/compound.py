@@ -20,7 +20,10 @@ first's). ``defaults={"time": 0.8}`` changes a default. Every parameter keeps a 
 
 Checked when built: two parts that drive the same DOF and are not ordered by the tracks and
 syncs (error names both and the DOF); consecutive parts whose final and initial conditions
-cannot both hold (error names both and the conditions).
+cannot both hold (error names both and the conditions). Given ``library`` (and ``character``,
+whose support groups the conditions name), such a pair of elementary parts gets the shortest
+connecting sequence of library movements inserted instead (warpanim.transitions), listed in
+``transitions``.
 """
 
 from __future__ import annotations
@@ -73,11 +76,16 @@ class CompoundMovement:
     """See the module docstring. ``nodes``, ``after_end`` [(a, b, gap)], ``after_start``
     [(a, b, delay)] and ``ntracks`` are the flattened plan the scheduler runs."""
 
-    def __init__(self, name: str, tracks, sync=(), merge=None, group=None, defaults=None, doc: str = ""):
+    def __init__(self, name: str, tracks, sync=(), merge=None, group=None, defaults=None, doc: str = "",
+                 library: dict | None = None, character=None):
         self.name, self.doc = name, doc
         if not tracks or not all(isinstance(t, (list, tuple)) and t for t in tracks):
             raise MovementError(f"compound '{name}': tracks must be a list of non-empty lists of parts")
         self.tracks = [[p if isinstance(p, Part) else Part(p) for p in t] for t in tracks]
+        self.character = character
+        self.transitions = []  # (label before, label after, [inserted movement names])
+        if library:
+            self._insert_transitions(library)
         self._label_parts()
         self.sync = list(sync)
         self.nodes, self.after_end, self.after_start = [], [], []
@@ -120,6 +128,26 @@ class CompoundMovement:
         self._check_compatible()
 
     # ---------------------------------------------------------------------------- building
+
+    def _insert_transitions(self, library: dict):
+        """Between consecutive elementary parts of a track that cannot follow each other, the
+        shortest connecting sequence of library movements (warpanim.transitions)."""
+        from .transitions import TransitionError, env, find_transition
+        for ti, track in enumerate(self.tracks):
+            out = [track[0]]
+            for q in track[1:]:
+                p = out[-1]
+                if isinstance(p.movement, ElementaryMovement) and isinstance(q.movement, ElementaryMovement):
+                    try:
+                        names = find_transition(p.movement, q.movement, library, self.character,
+                                                env(p.movement, p.params), env(q.movement, q.params))
+                    except TransitionError as e:
+                        raise TransitionError(f"compound '{self.name}', track {ti}: {e}") from None
+                    if names:
+                        out += [Part(library[n]) for n in names]
+                        self.transitions.append((p.label or p.movement.name, q.label or q.movement.name, names))
+                out.append(q)
+            self.tracks[ti] = out
 
     def _label_parts(self):
         seen = {}
@@ -296,8 +324,9 @@ class CompoundMovement:
                 continue
             A, B = self.nodes[a], self.nodes[b]
             ea, eb = self._env(a), self._env(b)
-            for ca in (A.movement.final_condition, A.movement.intermediate):
-                why = contradiction(ca, B.movement.initial, None, ea, eb)
+            for ca, cb in ((x, y) for x in (A.movement.final_condition, A.movement.intermediate)
+                           for y in (B.movement.initial, B.movement.intermediate)):
+                why = contradiction(ca, cb, self.character, ea, eb)
                 if why:
                     raise MovementError(
                         f"compound '{self.name}': '{A.path}' cannot be followed by '{B.path}': when the first "

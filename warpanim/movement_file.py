@@ -93,8 +93,10 @@ class _Where:
         return MovementError(f"{self.path}{f':{line}' if line else ''}: {message}")
 
 
-def load_movement(path, library: dict | None = None):
-    """An ElementaryMovement or CompoundMovement from a TOML file."""
+def load_movement(path, library: dict | None = None, character=None):
+    """An ElementaryMovement or CompoundMovement from a TOML file. A compound's parts that cannot
+    follow each other get connecting library movements inserted (warpanim.transitions), reasoned
+    with ``character``'s support groups when given."""
     path = pathlib.Path(path)
     if not path.is_file():
         raise MovementError(f"{path}: no such movement file")
@@ -103,14 +105,14 @@ def load_movement(path, library: dict | None = None):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise MovementError(f"{path}: not valid TOML: {e}") from None
-    return movement_from_dict(data, path, library, text)
+    return movement_from_dict(data, path, library, text, character)
 
 
-def movement_from_dict(data: dict, path, library: dict | None = None, text: str = ""):
+def movement_from_dict(data: dict, path, library: dict | None = None, text: str = "", character=None):
     """A movement from its parsed TOML form (a file's, or a table inline in a scene at ``path``)."""
     w = _Where(pathlib.Path(path), text)
     if "track" in data:
-        return _compound(data, w, library or {})
+        return _compound(data, w, library or {}, character)
     return TomlMovement(data, w)
 
 
@@ -308,7 +310,7 @@ class TomlMovement(ElementaryMovement):
         return {d: (times, vals[:, :, c]) for c, d in enumerate(dofs)}
 
 
-def _compound(data, w, library):
+def _compound(data, w, library, character=None):
     allowed = {"name", "doc", "track", "sync", "merge", "group", "params"}
     extra = sorted(set(data) - allowed)
     if extra:
@@ -320,7 +322,7 @@ def _compound(data, w, library):
             return library[ref]
         for p in (w.path.parent / ref, w.path.parent / f"{ref}.toml"):
             if p.is_file():
-                return load_movement(p, library)
+                return load_movement(p, library, character)
         raise w.error(f"part '{ref}' is neither a library movement nor a file beside this one", f'"{ref}"')
 
     tracks = []
@@ -351,6 +353,7 @@ def _compound(data, w, library):
         syncs.append(cls(s["a"], s["b"], float(s.get("delay", 0.0))))
     try:
         return CompoundMovement(str(data.get("name", w.path.stem)), tracks, syncs, merge=data.get("merge"),
-                                group=data.get("group"), defaults=data.get("params"), doc=str(data.get("doc", "")))
+                                group=data.get("group"), defaults=data.get("params"), doc=str(data.get("doc", "")),
+                                 library=library, character=character)
     except (MovementError, ParamError) as e:
         raise w.error(str(e)) from None

@@ -325,7 +325,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
             c.add(f"{key}.script", "give movement (a file or library name) or inline (a movement table), not both")
         if "movement" in script or "inline" in script:
             try:
-                movement = _script_movement(script, path, f"{key}.script")
+                movement = _script_movement(script, path, f"{key}.script", ch)
                 if ch is not None:
                     for node in as_compound(movement).nodes:
                         node.movement.check(ch)
@@ -403,9 +403,10 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
                  pushes, outputs, sweep)
 
 
-def _script_movement(script: dict, scene_path: pathlib.Path, key: str):
+def _script_movement(script: dict, scene_path: pathlib.Path, key: str, ch=None):
     """The movement of a script: a library name, a movement file beside the scene, or an inline
-    movement table (the movement file format, as a TOML table)."""
+    movement table (the movement file format, as a TOML table); compounds reasoned with the
+    group's character ch (transitions)."""
     from .motions import library
     from .movement import MovementError
     from .movement_file import load_movement, movement_from_dict
@@ -413,11 +414,11 @@ def _script_movement(script: dict, scene_path: pathlib.Path, key: str):
     if "inline" in script:
         if not isinstance(script["inline"], dict):
             raise MovementError(f"{scene_path}: {key}.inline must be a table in the movement file format")
-        return movement_from_dict(script["inline"], scene_path, lib)
+        return movement_from_dict(script["inline"], scene_path, lib, character=ch)
     ref = str(script["movement"])
     if ref in lib:
         return lib[ref]
     if not ref.endswith(".toml"):
         raise MovementError(f"no library movement '{ref}'" + did_you_mean(ref, lib, "library",
                                                                           extra="; or a .toml file beside the scene"))
-    return load_movement(scene_path.parent / ref, lib)
+    return load_movement(scene_path.parent / ref, lib, ch)

@@ -1,0 +1,118 @@
+"""The motion library (motions/): its movements, `warpanim motions`, transition synthesis."""
+
+import numpy as np
+import pytest
+
+import warpanim as wa
+from warpanim.cli import main as cli
+from warpanim.compound import CompoundMovement
+from warpanim.motions import library
+from warpanim.movement import ElementaryMovement, MovementState
+from warpanim.splines import values_at
+from warpanim.transitions import TransitionError, find_transition
+
+OVERSHOOT = 0.2  # rad: the most an ideal trajectory may pass its keys by (C2 splines bulge near holds)
+ISSUE_LIST = ["stand", "weight_shift", "squat", "jump", "step_left", "step_right", "walk_start", "walk_cycle",
+              "walk_stop", "turn", "wave", "reach", "point", "bow", "look_around", "sit_down", "stand_up",
+              "collapse"]
+
+
+@pytest.fixture(scope="module")
+def ch():
+    return wa.load_character("humanoid")
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return library()
+
+
+def test_the_library_holds_the_movements_it_promises(lib):
+    elementary = [n for n, m in lib.items() if isinstance(m, ElementaryMovement)]
+    assert set(ISSUE_LIST) <= set(elementary) and len(elementary) >= 15
+    for name in ("walk_steps", "walk_and_wave", "jump_twice", "sit_stand_walk", "greet"):
+        assert isinstance(lib[name], CompoundMovement)
+    for m in lib.values():
+        assert m.doc, m.name
+        for p in m.params:
+            assert p.doc and p.default is not None, (m.name, p.name)
+            p.check(p.default, f"{m.name}.{p.name}")
+
+
+@pytest.mark.parametrize("name", ISSUE_LIST)
+def test_ideal_trajectories_at_the_defaults_stay_near_their_keys_and_in_range(lib, ch, name):
+    """From the rest pose, every DOF's spline through the movement's keys at its defaults stays
+    within the joint's range and passes its keys' extremes by at most OVERSHOOT."""
+    m = lib[name]
+    m.check(ch)
+    n = 2
+    q = np.repeat(ch.rest_pose(), n, 0)
+    state = MovementState(ch, q, np.zeros((n, ch.nv)), np.ones((n, len(ch.support_point_names)), bool), np.zeros(n))
+    params = {p.name: np.full(n, p.default, float) for p in m.params}
+    assert np.all(m.duration(params) > 0)
+    keys = m.keys(np.zeros(n), state, params)
+    assert keys and set(keys) <= set(m.dofs)
+    for dof, (times, values) in keys.items():
+        times, values = np.broadcast_to(times, np.shape(values)), np.asarray(values, float)
+        lo, hi = ch.dof_range[ch.dof_index(dof)]
+        assert np.all(np.isfinite(values)) and np.all(np.diff(times, axis=-1) > 0) and np.all(times > 0), dof
+        p0 = q[0, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]]
+        for i in range(n):
+            ideal = values_at(np.linspace(0, times[i, -1], 500), p0, 0.0, times[i], values[i])
+            top, bottom = max(values[i].max(), p0), min(values[i].min(), p0)
+            assert ideal.max() <= min(top + OVERSHOOT, hi + 1e-6) and ideal.min() >= max(bottom - OVERSHOOT, lo - 1e-6), \
+                (dof, ideal.min(), ideal.max(), values[i], lo, hi)
+
+
+def test_motions_list_and_show(lib, capsys):
+    assert cli(["motions", "list"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in lib)
+    assert cli(["motions", "show", "sit_stand_walk"]) == 0
+    out = capsys.readouterr().out
+    assert "transition inserted between 'sit_down' and 'walk_start': stand_up" in out
+    assert cli(["motions", "show", "walk_cycle"]) == 0
+    out = capsys.readouterr().out
+    assert "stride" in out and "nominal duration: 1.1 s" in out and "right_heel" in out
+
+
+def test_transitions_are_the_shortest_connecting_sequence(lib, ch):
+    assert find_transition(lib["sit_down"], lib["walk_start"], lib, ch) == ["stand_up"]
+    assert find_transition(lib["sit_down"], lib["wave"], lib, ch) == ["stand_up"]  # a wave is done standing
+    assert find_transition(lib["walk_cycle"], lib["walk_stop"], lib, ch) == []
+    assert find_transition(lib["squat"], lib["sit_down"], lib, ch) == []
+    # inserted into a compound, between the right parts only
+    sit_walk = lib["sit_stand_walk"]
+    assert [n.movement.name for n in sit_walk.nodes][:3] == ["sit_down", "stand_up", "walk_start"]
+    assert sit_walk.transitions == [("sit_down", "walk_start", ["stand_up"])]
+
+
+def test_a_missing_transition_is_a_clear_error(lib, ch, tmp_path):
+    # lying on the ground meets stand_up's initial condition (the seat group touches)
+    assert find_transition(lib["collapse"], lib["walk_start"], lib, ch) == ["stand_up"]
+    small = {k: lib[k] for k in ("collapse", "walk_start", "wave", "squat")}
+    with pytest.raises(TransitionError, match="from 'collapse' to 'walk_start': 'body' touches but 'body' does "
+                                              "not touch; the library has collapse, squat, walk_start, wave"):
+        find_transition(lib["collapse"], lib["walk_start"], small, ch)
+    f = tmp_path / "fall_walk.toml"
+    f.write_text('name = "fall_walk"\n[[track]]\nparts = ["collapse", "walk_start"]\n')
+    with pytest.raises(wa.MovementError, match=r"fall_walk.toml: compound 'fall_walk', track 0: no sequence"):
+        wa.load_movement(f, small, ch)
+
+
+def test_library_movements_reach_their_keys_in_simulation(lib, ch, device):
+    """Upper-body movements on standing humanoids: the DOFs get to the keyed values."""
+    sim = wa.Simulation(ch, 2, device=device)
+    sim.step(20)
+    adr = lambda d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]]  # noqa: E731
+    sched = wa.Scheduler(sim, lib["wave"], params={"rise": 0.5, "period": 0.5, "swing": 0.5})
+    sched.run(duration=0.6)  # the arm is up from 0.5 s on
+    assert np.allclose(sim.q[:, adr("shoulder_abd_r")], 2.3, atol=0.1)
+    elbow = []
+    for _ in range(40):  # 0.6 ... 1.0 s: half a swing up to 0.6 + swing at 0.75 s and back to 0.6 at 1.0 s
+        sched.run(duration=0.01)
+        elbow.append(sim.q[:, adr("elbow_flex_r")].copy())
+    assert np.allclose(np.max(elbow, 0), 1.1, atol=0.1) and np.all(np.min(elbow, 0) < 0.8)
+    sched.run()
+    assert np.all(sched.status == 1), sched.status  # done, both
+    assert np.allclose(sim.q[:, adr("shoulder_abd_r")], 0.0, atol=0.1)
