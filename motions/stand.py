@@ -29,8 +29,8 @@ class Stand(ElementaryMovement):
     doc = "Quiet stance for `time` s, balanced by the ankles (centre of mass kept over the middle of the feet)."
     dofs = ("ankle_flex_l", "ankle_flex_r", "ankle_inv_l", "ankle_inv_r") + HELD
     params = (Param("time", "float", (0.1, 3600.0), 5.0, "s", "how long to stand"),
-              Param("kp", "float", (0.0, 10.0), 2.0, "rad", "lean per unit of CoM offset / CoM height"),
-              Param("kd", "float", (0.0, 2.0), 0.5, "s", "lean per unit of CoM velocity / CoM height"))
+              Param("kp", "float", (0.0, 10.0), 0.5, "rad", "lean per unit of CoM offset / CoM height"),
+              Param("kd", "float", (0.0, 2.0), 0.1, "s", "lean per unit of CoM velocity / CoM height"))
     initial = Support("feet")
     intermediate = Support("body", present=False)
     final = Elapsed(at_least=1.0, relative=True)

@@ -116,3 +116,9 @@ def test_library_movements_reach_their_keys_in_simulation(lib, ch, device):
     sched.run()
     assert np.all(sched.status == 1), sched.status  # done, both
     assert np.allclose(sim.q[:, adr("shoulder_abd_r")], 0.0, atol=0.1)
+
+
+def test_docs_list_every_library_movement(lib):
+    import pathlib
+    text = (pathlib.Path(__file__).parents[1] / "docs" / "motions.md").read_text()
+    assert [n for n in lib if f"| `{n}` |" not in text] == []

@@ -1,0 +1,235 @@
+"""Measured capability of the built-in humanoid with the motion library (issue 5's table).
+
+    python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,compliance]
+
+* stance: N humanoids, every joint DOF perturbed by N(0, --sigma) rad at rest, run the library's
+  ``stand`` for --stance-s (60) s; the share upright (pelvis above 0.75 m, not failed) after each
+  time. Peer in the same run: the standing pose held by keys alone.
+* walk: N variants, stride U(0.4, 0.8) m, step time U(0.45, 0.65) s, body scale U(0.85, 1.15),
+  walk_start, walk_cycle repeated, walk_stop, toward +x: the share that get 30 m ahead, and the
+  distance they reach (median, 90th percentile).
+* push: during the walk, after its first cycle, a 0.2 s push at the torso's CoM, 8 directions
+  x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a push, the baseline): the share
+  upright 3 s after the push starts at 350 N, and per direction the largest force whose pushes
+  all instances survive.
+* compliance: over the first 5 s of the stance and walk runs, after every step (every scheduler
+  tick in the scheduled runs): strains within [0, 1] (so no muscle pulls more than StrainF * VFC)
+  and no strain changing faster than its rise / fall rate (StrainSpd).
+Prints the tables, writes benchmarks/capability.png (matplotlib, when installed) and appends to
+benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking, >= 95 % push survival.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+import numpy as np
+import warp as wp
+
+import warpanim as wa
+from warpanim._warp import resolve_device
+from warpanim.compound import CompoundMovement
+from warpanim.motions import library
+from warpanim.muscles import muscle_table
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from report import report  # noqa: E402
+
+UPRIGHT_Z = 0.75  # m, pelvis height of an upright humanoid (standing: 0.93 m)
+DIRECTIONS = 8
+PHASES = 4
+FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
+PUSH_S, AFTER_S = 0.2, 3.0
+
+
+def upright(sim):
+    return (sim.q[:, 2] > UPRIGHT_Z) & (sim.status == 0)
+
+
+class Compliance:
+    """Worst strain, and worst strain change per second relative to its rise / fall rate, over
+    the samples it is given (the strains and the simulated time of each)."""
+
+    def __init__(self, ch):
+        mt = muscle_table(ch)
+        self.rate = np.maximum(mt["rise"], mt["fall"])[None, :, None]
+        self.prev, self.worst, self.worst_rate, self.samples = None, 0.0, 0.0, 0
+
+    def see(self, strain, t):
+        if self.prev is not None and t > self.prev[1]:
+            change = np.abs(strain - self.prev[0]) / (self.rate * (t - self.prev[1]) + 1e-6)
+            self.worst_rate = max(self.worst_rate, float(change.max()))
+        self.worst, self.prev, self.samples = max(self.worst, float(strain.max())), (strain, t), self.samples + 1
+
+
+def run_checked(sim, sched, seconds, comp):
+    """Advance by seconds; with comp, sample the strains after every step (every scheduler tick
+    with a scheduler: the bound on the change scales with the time between samples)."""
+    steps = int(round(seconds / sim.dt))
+    if comp is None:
+        sched.run(duration=seconds) if sched else sim.step(steps)
+        return
+    end = float(sim.time) + seconds - 0.5 * sim.dt
+    while float(sim.time) < end:
+        sched.run(duration=sim.dt) if sched else sim.step(1)
+        comp.see(sim.strain.copy(), float(sim.time))
+
+
+def perturbed(ch, n, sigma, seed=0):
+    q = np.repeat(ch.rest_pose(), n, 0)
+    q[:, 7:] += np.random.default_rng(seed).normal(0.0, sigma, (n, ch.nq - 7))
+    q[:, 7:] = np.clip(q[:, 7:], ch.dof_range[6:, 0], ch.dof_range[6:, 1])
+    return q
+
+
+def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
+    sim = wa.Simulation(ch, n, device=dev)
+    sim.set_state(perturbed(ch, n, sigma), np.zeros((n, ch.nv)))
+    rest, stand = ch.rest_pose()[0], library()["stand"]
+    for k, name in enumerate(ch.dof_names[6:], 6):
+        if not feedback or name not in stand.dofs:
+            sim.set_keys(name, [0.5], np.full((n, 1), rest[ch.jnt_qposadr[ch.dof_jnt[k]]]))
+    sched = wa.Scheduler(sim, stand, params={"time": float(seconds)}, tick=0.01) if feedback else None
+    share = []
+    for s in range(int(seconds)):
+        run_checked(sim, sched, 1.0, comp if s < 5 else None)  # compliance over the first 5 s
+        share.append(float(upright(sim).mean()))
+    return np.array(share)
+
+
+def walk_setup(n, dev, cycles, seed=1):
+    """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed)."""
+    lib = library()
+    rng = np.random.default_rng(seed)
+    stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
+    parts = [lib["walk_start"]] + [lib["walk_cycle"]] * cycles + [lib["walk_stop"]]
+    labels = ["walk_start"] + ["walk_cycle"] + [f"walk_cycle#{k}" for k in range(2, cycles + 1)] + ["walk_stop"]
+    walk = CompoundMovement("walk_far", [parts], merge={p: [f"{lab}.{p}" for lab in labels] for p in ("stride", "step")})
+    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+    sim = wa.Simulation(ch, n, device=dev)
+    return sim, wa.Scheduler(sim, walk, params={"stride": stride, "step": step}), step
+
+
+def walk(n, dev, distance, comp=None):
+    cycles = int(np.ceil(distance / (2 * 0.4)))
+    sim, sched, step = walk_setup(n, dev, cycles)
+    x0, best, t = sim.q[:, 0].copy(), np.zeros(n), 0.0
+    total = (2 * cycles + 2) * step.max() + 1.0
+    arrived = np.zeros(n, bool)
+    while t < total and not np.all(sched.status != 0):
+        run_checked(sim, sched, 0.5, comp if t < 5 else None)
+        t += 0.5
+        d = sim.q[:, 0] - x0
+        arrived |= upright(sim) & (d >= distance)
+        best = np.maximum(best, np.where(sim.status == 0, d, best))
+    return arrived, best
+
+
+def push(n_phase, dev, force):
+    """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk."""
+    n = DIRECTIONS * PHASES * n_phase
+    sim, sched, step = walk_setup(n, dev, 6)
+    d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
+    ph = np.tile(np.repeat(np.arange(PHASES), n_phase), DIRECTIONS)
+    ang = 2 * np.pi * d / DIRECTIONS
+    start = 3 * step + ph / PHASES * 2 * step  # after walk_start and the first cycle (2 steps)
+    if force > 0:
+        sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
+    sched.run(duration=float(start.max() + AFTER_S))
+    ok = upright(sim)
+    return np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)])
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default=None)
+    p.add_argument("--instances", type=int, default=1024)
+    p.add_argument("--stance-s", type=int, default=60)
+    p.add_argument("--sigma", type=float, default=0.05)
+    p.add_argument("--distance", type=float, default=30.0)
+    p.add_argument("--only", default="stance,walk,push,compliance")
+    p.add_argument("--no-results", action="store_true")
+    args = p.parse_args(argv)
+    dev, only = resolve_device(args.device), set(args.only.split(","))
+    ch, n = wa.load_character("humanoid"), args.instances
+    comp = Compliance(ch) if "compliance" in only else None
+    lines, plots, t0 = [], {}, time.perf_counter()
+    if "stance" in only:
+        fb = stance(ch, n, args.stance_s, args.sigma, dev, True, comp)
+        keys = stance(ch, n, args.stance_s, args.sigma, dev, False)
+        marks = sorted({s for s in (1, 2, 3, 5, 10, 20, 30, 60) if s <= args.stance_s} | {args.stance_s})
+        lines += [f"Quiet stance, {n:,} humanoids, joints perturbed by N(0, {args.sigma:g}) rad: share upright", "",
+                  "| controller | " + " | ".join(f"{s} s" for s in marks) + " |", "|---" * (len(marks) + 1) + "|"]
+        for name, share in (("library `stand` (ankle feedback)", fb), ("pose held by keys (peer)", keys)):
+            lines.append(f"| {name} | " + " | ".join(f"{100 * share[s - 1]:.1f} %" for s in marks) + " |")
+        plots["stance"] = (fb, keys)
+    if "walk" in only:
+        arrived, best = walk(n, dev, args.distance, comp)
+        lines += ["", f"Walking {args.distance:g} m, {n:,} variants (stride 0.4-0.8 m, step 0.45-0.65 s, body scale "
+                  "0.85-1.15): ", "", "| arrived | median distance (m) | 90th percentile (m) | farthest (m) |",
+                  "|---|---|---|---|",
+                  f"| {100 * arrived.mean():.1f} % | {np.median(best):.2f} | {np.percentile(best, 90):.2f} | "
+                  f"{best.max():.2f} |"]
+        plots["walk"] = best
+    if "push" in only:
+        per = max(1, n // (DIRECTIONS * PHASES))
+        shares = {f: push(per, dev, f) for f in FORCES}
+        lines += ["", f"Pushes of 0.2 s at the torso during the walk ({DIRECTIONS} directions x {PHASES} phases x {per} "
+                  "variants each); share upright 3 s after the push began:", "",
+                  "| force (N) | " + " | ".join(f"{int(round(360 * i / DIRECTIONS))} deg" for i in range(DIRECTIONS))
+                  + " | all |", "|---" * (DIRECTIONS + 2) + "|"]
+        for f, s in shares.items():
+            lines.append(f"| {f:g} | " + " | ".join(f"{100 * r.mean():.0f} %" for r in s) + f" | {100 * s.mean():.1f} % |")
+        most = [max([f for f in FORCES if shares[f][i].min() == 1.0] or [float("nan")]) for i in range(DIRECTIONS)]
+        lines += ["", "Largest force (x 0.2 s) that every instance survives, per direction (nan: not even 0 N): "
+                  + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg {m:g} N" for i, m in enumerate(most))]
+        plots["push"] = shares[350.0]
+    if comp is not None:
+        lines += ["", f"Muscle compliance over {comp.samples:,} samples (up to the first 5 s of the runs above): highest "
+                  f"strain {comp.worst:.4f} (limit 1: StrainF x VFC), fastest strain change {comp.worst_rate:.4f} of "
+                  "its rise / fall rate (limit 1: StrainSpd)."]
+    lines += ["", f"Wall time: {time.perf_counter() - t0:.0f} s."]
+    png = _plot(plots, pathlib.Path(__file__).with_name("capability.png"))
+    if png:
+        lines += ["", f"![capability]({png.name})"]
+    name = wp.get_device(dev).name if wp.get_device(dev).is_cuda else "CPU (1 thread)"
+    report("capability", name, "capability.py", argv, "the built-in humanoid with the motion library (issue 5).",
+           lines, not args.no_results)
+
+
+def _plot(plots, path):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    if not plots:
+        return None
+    fig, axes = plt.subplots(1, len(plots), figsize=(4.5 * len(plots), 3.5), squeeze=False)
+    for ax, (kind, data) in zip(axes[0], plots.items()):
+        if kind == "stance":
+            for share, label in zip(data, ("stand (feedback)", "pose held by keys")):
+                ax.plot(np.arange(1, len(share) + 1), 100 * share, label=label)
+            ax.set(xlabel="time (s)", ylabel="upright (%)", title="quiet stance")
+            ax.legend()
+        elif kind == "walk":
+            ax.hist(data, bins=30)
+            ax.set(xlabel="distance walked (m)", ylabel="variants", title="walking")
+        else:
+            im = ax.imshow(100 * data, vmin=0, vmax=100, aspect="auto")
+            ax.set(xlabel="gait phase (quarter of a cycle)", ylabel="direction (x 45 deg)", title="350 N x 0.2 s push")
+            fig.colorbar(im, ax=ax, label="upright (%)")
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=90)
+    tmp.replace(path)
+    plt.close(fig)
+    return path
+
+
+if __name__ == "__main__":
+    main()
