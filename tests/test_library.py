@@ -122,3 +122,36 @@ def test_docs_list_every_library_movement(lib):
     import pathlib
     text = (pathlib.Path(__file__).parents[1] / "docs" / "motions.md").read_text()
     assert [n for n in lib if f"| `{n}` |" not in text] == []
+
+
+def test_point_aims_the_straight_arm_in_the_asked_direction(lib, ch):
+    """The IK pose of `point` puts the palm 0.6 m from the shoulder along (azimuth, elevation)."""
+    from warpanim.dynamics import forward_kinematics
+    from warpanim.rotations import qrot
+    m, n = lib["point"], 3
+    q = np.repeat(ch.rest_pose(), n, 0)
+    state = MovementState(ch, q, np.zeros((n, ch.nv)), np.ones((n, len(ch.support_point_names)), bool), np.zeros(n))
+    az, el = np.array([0.0, 0.5, -0.8]), np.array([0.2, 0.6, -0.3])
+    params = {"azimuth": az, "elevation": el, "time": np.full(n, 0.6), "hold": np.full(n, 1.0)}
+    keys = m.keys(np.zeros(n), state, params)
+    posed = q.copy()
+    for dof, (_, values) in keys.items():
+        posed[:, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]] = np.asarray(values)[:, 1]  # held pose
+    x = forward_kinematics(ch, posed).astype(float)
+    hand, shoulder = ch.body_names.index("hand_r"), ch.body_names.index("upper_arm_r")
+    palm = x[:, hand, :3] + qrot(x[:, hand, 3:], [0.0, 0.0, -0.06])
+    d = palm - x[:, shoulder, :3]
+    want = 0.6 * np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], 1)
+    assert np.abs(d - want).max() < 0.005, (d, want)  # IK converges to 1 mm; the shoulder offset in point.toml is rounded
+
+
+def test_standing_balanced_beside_a_gesture_keeps_the_humanoid_up(lib, ch, device):
+    """A wave alone topples the humanoid whose legs hold the pose by keys (the arm's swing tips
+    it); with stand on its own track, all stay upright through the wave (CPU run, deterministic)."""
+    up = {}
+    for name in ("wave", "stand_and_wave"):
+        sim = wa.Simulation(ch, 4, device=device)
+        sim.step(20)
+        wa.Scheduler(sim, lib[name]).run(duration=6.0)
+        up[name] = int((sim.q[:, 2] > 0.75).sum())
+    assert up == {"wave": 0, "stand_and_wave": 4}
