@@ -16,7 +16,7 @@ from warpanim.conditions import Elapsed, Support
 from warpanim.dynamics import forward_kinematics
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
-from warpanim.rotations import qrot
+from warpanim.rotations import heading, qrot
 
 HELD = ("hip_flex_l", "hip_flex_r", "hip_abd_l", "hip_abd_r", "knee_flex_l", "knee_flex_r", "spine_flex",
         "spine_bend")
@@ -49,12 +49,11 @@ class Stand(ElementaryMovement):
         com = (mass[..., None] * (x[..., :3] + qrot(x[..., 3:], ipos))).sum(1) / mass.sum(1)[:, None]
         feet = [ch.body_names.index(b) for b in ("foot_l", "foot_r")]
         mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT) for b in feet], 0)
-        w, a, b, c = q[:, 3:7].T
-        yaw = np.arctan2(2 * (w * c + a * b), 1 - 2 * (b * b + c * c))
+        yaw = heading(q[:, 3:7])
         cy, sy = np.cos(yaw), np.sin(yaw)
-        heading = lambda v: (cy * v[:, 0] + sy * v[:, 1], -sy * v[:, 0] + cy * v[:, 1])  # noqa: E731
-        ex, ey = heading(com[:, :2] - mid[:, :2])
-        vx, vy = heading(qd[:, :2])
+        in_heading = lambda v: (cy * v[:, 0] + sy * v[:, 1], -sy * v[:, 0] + cy * v[:, 1])  # noqa: E731
+        ex, ey = in_heading(com[:, :2] - mid[:, :2])
+        vx, vy = in_heading(qd[:, :2])
         h = np.maximum(com[:, 2] - mid[:, 2], 0.3)
         kp, kd = params["kp"], params["kd"]
         sag, lat = (kp * ex + kd * vx) / h, (kp * ey + kd * vy) / h

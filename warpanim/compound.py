@@ -132,7 +132,7 @@ class CompoundMovement:
     def _insert_transitions(self, library: dict):
         """Between consecutive elementary parts of a track that cannot follow each other, the
         shortest connecting sequence of library movements (warpanim.transitions)."""
-        from .transitions import TransitionError, env, find_transition
+        from .transitions import TransitionError, find_transition
         for ti, track in enumerate(self.tracks):
             out = [track[0]]
             for q in track[1:]:
@@ -140,7 +140,7 @@ class CompoundMovement:
                 if isinstance(p.movement, ElementaryMovement) and isinstance(q.movement, ElementaryMovement):
                     try:
                         names = find_transition(p.movement, q.movement, library, self.character,
-                                                env(p.movement, p.params), env(q.movement, q.params))
+                                                p.movement.env(p.params), q.movement.env(q.params))
                     except TransitionError as e:
                         raise TransitionError(f"compound '{self.name}', track {ti}: {e}") from None
                     if names:
@@ -334,10 +334,7 @@ class CompoundMovement:
                         "put a movement between them that leads from one to the other")
 
     def _env(self, i):
-        vals = {k: np.asarray(v) for k, v in self.node_defaults(i).items()}
-        m = self.nodes[i].movement
-        vals["duration"] = m.duration({k: np.atleast_1d(v) for k, v in vals.items()} if vals else {})
-        return vals
+        return self.nodes[i].movement.env(self.node_defaults(i))
 
     # ----------------------------------------------------------------------------- interface
 

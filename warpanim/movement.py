@@ -92,6 +92,14 @@ class ElementaryMovement:
         """Nominal duration [n] (s) for the given parameters."""
         return np.full(len(next(iter(params.values()))) if params else 1, 1.0)
 
+    def env(self, values: dict | None = None) -> dict:
+        """Parameter values for expressions: the defaults, updated with ``values``, and the
+        nominal ``duration`` for them (arrays of one instance)."""
+        vals = {p.name: np.asarray(p.default) for p in self.params}
+        vals.update({k: np.asarray(v) for k, v in (values or {}).items()})
+        vals["duration"] = self.duration({k: np.atleast_1d(v) for k, v in vals.items()} if vals else {})
+        return vals
+
     def keys(self, t: np.ndarray, state: MovementState, params: dict) -> dict:
         raise NotImplementedError(f"movement '{self.name}' does not define keys()")
 

@@ -291,16 +291,14 @@ class TomlMovement(ElementaryMovement):
         """Keys for the DOFs of one [[reach]]: the pose that brings the body's point to each
         position in turn, by inverse kinematics from the state at the start (warpanim.ik)."""
         from . import ik
-        from .rotations import about_z, qrot
+        from .rotations import about_z, heading, qrot
         n = len(state.q)
         ev = lambda x: np.broadcast_to(np.asarray(x(env), float), (n,))  # noqa: E731
         times = np.stack([ev(x) for x in te], 1)
         pos = np.stack([np.stack([ev(c) for c in p], 1) for p in pe], 1)  # [n, K, 3]
         ch = state.character
         if frame == "character" and ch.free_root:  # from the root, turned with its heading
-            w, x, y, z = state.q[:, 3:7].astype(float).T
-            yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-            pos = state.q[:, None, :3].astype(float) + qrot(about_z(yaw)[:, None], pos)
+            pos = state.q[:, None, :3].astype(float) + qrot(about_z(heading(state.q[:, 3:7]))[:, None], pos)
         q = state.q.astype(float)
         cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in dofs]
         vals = np.zeros((n, len(pe), len(dofs)))

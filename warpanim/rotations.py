@@ -24,6 +24,12 @@ def qrot(q, v):
     return qmul(qmul(q, qv), qconj(q))[..., 1:]
 
 
+def heading(q):
+    """Yaw [...] (rad, about +Z) of quaternions q [..., 4] (wxyz): where their +X points, seen from above."""
+    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
 def about_z(angle):
     """Rotations by angle [...] (rad) about +Z."""
     angle = np.asarray(angle, float)

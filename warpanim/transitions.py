@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import heapq
 
-import numpy as np
-
 from .conditions import Support, contradiction, facts
 from .movement import ElementaryMovement, MovementError
 
@@ -23,14 +21,6 @@ MAX_LENGTH = 4  # most movements in one transition
 
 class TransitionError(MovementError):
     pass
-
-
-def env(m: ElementaryMovement, fixed: dict | None = None) -> dict:
-    """Parameter values (defaults, with the fixed ones) and the nominal duration of m, for expressions."""
-    vals = {p.name: np.asarray(p.default, float) for p in m.params}
-    vals.update({k: np.asarray(v, float) for k, v in (fixed or {}).items()})
-    vals["duration"] = m.duration({k: np.atleast_1d(v) for k, v in vals.items()})
-    return vals
 
 
 def after(m: ElementaryMovement, before: list, e: dict) -> list:
@@ -56,11 +46,11 @@ def find_transition(a: ElementaryMovement, b: ElementaryMovement, library: dict,
                     env_a: dict | None = None, env_b: dict | None = None) -> list[str]:
     """Names of the library movements to put between a and b (empty if none is needed); the
     cheapest by nominal duration. TransitionError if the library has no such sequence."""
-    env_a, env_b = env_a or env(a), env_b or env(b)
+    env_a, env_b = env_a or a.env(), env_b or b.env()
     start = after(a, [], env_a)
     if conflict(start, b, env_b, ch) is None:
         return []
-    cands = {n: (m, env(m)) for n, m in library.items() if isinstance(m, ElementaryMovement)}
+    cands = {n: (m, m.env()) for n, m in library.items() if isinstance(m, ElementaryMovement)}
     cost = {n: float(e["duration"][0]) for n, (m, e) in cands.items()}
     heap, count = [(0.0, 0, [], start)], 1
     seen = set()
