@@ -2,7 +2,9 @@
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,compliance]
 
-* stance: N humanoids, every joint DOF perturbed by N(0, --sigma) rad at rest, run the library's
+* stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
+  --sigma (0.02, 0.05), set down on the ground (the root moved so that the lowest foot point is
+  0.5 mm deep, as in quiet standing: no foot starts inside the ground), run the library's
   ``stand`` for --stance-s (60) s; the share upright (pelvis above 0.75 m, not failed) after each
   time. Peer in the same run: the standing pose held by keys alone.
 * walk: N variants, stride U(0.4, 0.8) m, step time U(0.45, 0.65) s, body scale U(0.85, 1.15),
@@ -32,8 +34,10 @@ import warp as wp
 import warpanim as wa
 from warpanim._warp import resolve_device
 from warpanim.compound import CompoundMovement
+from warpanim.dynamics import forward_kinematics
 from warpanim.motions import library
 from warpanim.muscles import muscle_table
+from warpanim.rotations import qrot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -43,6 +47,7 @@ DIRECTIONS = 8
 PHASES = 4
 FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
+STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 
 
 def upright(sim):
@@ -79,9 +84,15 @@ def run_checked(sim, sched, seconds, comp):
 
 
 def perturbed(ch, n, sigma, seed=0):
+    """n rest poses with every joint perturbed by N(0, sigma) rad, set down on the ground."""
     q = np.repeat(ch.rest_pose(), n, 0)
     q[:, 7:] += np.random.default_rng(seed).normal(0.0, sigma, (n, ch.nq - 7))
     q[:, 7:] = np.clip(q[:, 7:], ch.dof_range[6:, 0], ch.dof_range[6:, 1])
+    x = forward_kinematics(ch, q).astype(float)
+    sel = np.isin(ch.support_body, [ch.body_names.index(b) + 1 for b in ("foot_l", "foot_r")])
+    b = ch.support_body[sel] - 1
+    z = (x[:, b, :3] + qrot(x[:, b, 3:], ch.support_pos[0][sel][None]))[..., 2] - ch.support_radius[0][sel]
+    q[:, 2] -= z.min(1) + STANDING_DEPTH
     return q
 
 
@@ -148,7 +159,7 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--instances", type=int, default=1024)
     p.add_argument("--stance-s", type=int, default=60)
-    p.add_argument("--sigma", type=float, default=0.05)
+    p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--only", default="stance,walk,push,compliance")
     p.add_argument("--no-results", action="store_true")
@@ -158,14 +169,17 @@ def main(argv=None):
     comp = Compliance(ch) if "compliance" in only else None
     lines, plots, t0 = [], {}, time.perf_counter()
     if "stance" in only:
-        fb = stance(ch, n, args.stance_s, args.sigma, dev, True, comp)
-        keys = stance(ch, n, args.stance_s, args.sigma, dev, False)
+        sigmas = [float(x) for x in args.sigma.split(",")]
         marks = sorted({s for s in (1, 2, 3, 5, 10, 20, 30, 60) if s <= args.stance_s} | {args.stance_s})
-        lines += [f"Quiet stance, {n:,} humanoids, joints perturbed by N(0, {args.sigma:g}) rad: share upright", "",
-                  "| controller | " + " | ".join(f"{s} s" for s in marks) + " |", "|---" * (len(marks) + 1) + "|"]
-        for name, share in (("library `stand` (ankle feedback)", fb), ("pose held by keys (peer)", keys)):
-            lines.append(f"| {name} | " + " | ".join(f"{100 * share[s - 1]:.1f} %" for s in marks) + " |")
-        plots["stance"] = (fb, keys)
+        lines += [f"Quiet stance, {n:,} humanoids, joints perturbed by N(0, sigma) and set down on the ground: "
+                  "share upright", "", "| controller | sigma (rad) | " + " | ".join(f"{s} s" for s in marks) + " |",
+                  "|---" * (len(marks) + 2) + "|"]
+        for k, sigma in enumerate(sigmas):
+            fb = stance(ch, n, args.stance_s, sigma, dev, True, comp if k == 0 else None)
+            keys = stance(ch, n, args.stance_s, sigma, dev, False)
+            for name, share in (("library `stand` (ankle feedback)", fb), ("pose held by keys (peer)", keys)):
+                lines.append(f"| {name} | {sigma:g} | " + " | ".join(f"{100 * share[s - 1]:.1f} %" for s in marks) + " |")
+            plots.setdefault("stance", []).append((sigma, fb, keys))
     if "walk" in only:
         arrived, best = walk(n, dev, args.distance, comp)
         lines += ["", f"Walking {args.distance:g} m, {n:,} variants (stride 0.4-0.8 m, step 0.45-0.65 s, body scale "
@@ -212,8 +226,9 @@ def _plot(plots, path):
     fig, axes = plt.subplots(1, len(plots), figsize=(4.5 * len(plots), 3.5), squeeze=False)
     for ax, (kind, data) in zip(axes[0], plots.items()):
         if kind == "stance":
-            for share, label in zip(data, ("stand (feedback)", "pose held by keys")):
-                ax.plot(np.arange(1, len(share) + 1), 100 * share, label=label)
+            for sigma, fb, keys in data:
+                for share, label, style in ((fb, "stand", "-"), (keys, "keys only", ":")):
+                    ax.plot(np.arange(1, len(share) + 1), 100 * share, style, label=f"{label}, {sigma:g} rad")
             ax.set(xlabel="time (s)", ylabel="upright (%)", title="quiet stance")
             ax.legend()
         elif kind == "walk":

@@ -90,10 +90,11 @@ def relax(mu: Muscles, v: int, k: int, p: float, muscle: int):
 
 @wp.func
 def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel: float,
-                strain: wp.array3d(dtype=float), dt: float):
+                strain: wp.array3d(dtype=float), dt: float, relaxed: int):
     """The real force of DOF k for needed force ``need``; updates strain[i, k, :] in place.
     The active muscle's target strain is what the needed force asks of it beyond the
-    elastic forces."""
+    elastic forces; a relaxed pair (a limp DOF) targets 0: both strains decay at the fall
+    rate and only the elastic forces remain."""
     active = int(0)
     sign = float(1.0)
     peak = mu.peak_pos[v, k]
@@ -105,7 +106,7 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
     relax_force = relax(mu, v, k, p, 0) + relax(mu, v, k, p, 1)
     cap = peak * force_length(mu, k, p) * force_velocity(mu, k, sign * vel)
     target = float(0.0)
-    if cap > 0.0:
+    if cap > 0.0 and relaxed == 0:
         target = wp.clamp(sign * (need - relax_force) / cap, 0.0, 1.0)
     s = strain[i, k, active]
     s = wp.clamp(target, s - mu.fall[k] * dt, s + mu.rise[k] * dt)

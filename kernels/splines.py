@@ -18,7 +18,7 @@ def spline_eval(seg_t: wp.array3d(dtype=float), seg_c: wp.array3d(dtype=wp.vec4)
                 hold: wp.array2d(dtype=float), end_t: wp.array2d(dtype=float), i: int, k: int, t: float):
     """Ideal (p, p', p'') of DOF k of instance i at absolute time t (s)."""
     n = seg_n[i, k]
-    if n == 0 or t >= end_t[i, k] or t < seg_t[i, k, 0]:
+    if n <= 0 or t >= end_t[i, k] or t < seg_t[i, k, 0]:
         return wp.vec3(hold[i, k], 0.0, 0.0)
     s = int(0)
     for j in range(1, n):

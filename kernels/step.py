@@ -9,11 +9,27 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
 4. muscle pairs: real forces from the needed ones, strains updated;
 5. forward dynamics with the real forces and the external forces; semi-implicit Euler;
 2'. kinematics, support points and contact forces of the new state (for conditions and the next step);
-6. re-interpolation: the next step's qdd_cmd from the actual p, p', p'' and the ideal at t + H;
+6. re-interpolation: the next step's qdd_cmd from the actual p, p', the actual p'' filtered
+   over 50 ms (see below) and the ideal at t + H;
 7. intermediate and final conditions of the running movements, on the new state, latched;
 8. recording of q into the output frame, where this step ends on one;
 and, if the simulation tracks them, the outcomes of the take (kernels/outcomes.py): muscle use
 and work, centre-of-mass statistics.
+
+Re-interpolation starts from the actual p'' low-pass filtered with a 50 ms time constant (the
+p'' this step commanded, moved toward the actual one by dt / 50 ms), a refinement of
+DESIGN.md's "actual p''". The two are equal whenever the muscles delivered the needed forces
+(steps 3 and 5 use the same contact and external forces); they differ only where the muscles
+fell short (strength, StrainSpd, or the active muscle changing sign). Starting from the actual
+p'' carries each shortfall into the next command, and under contact the shortfalls come back
+every few steps; the filter passes sustained ones (a saturated joint's command does not wind
+up) and not those of single steps. Measured on the humanoid standing with the library's
+``stand``, 128 instances, joints perturbed by N(0, sigma) and set down on the ground (CPU,
+6 s): upright 74 % (sigma 0.01 rad) and 61 % (0.02 rad) from the actual p'', 96 % and 95 %
+from the filtered one (99 % and 93 % from the commanded p'' unfiltered); the 1-DOF arm of
+tests/test_simulation.py meets its keys within 0.0018 rad at 20 N m peak torque and misses
+them by 0.047 rad from the actual p'' (equal within 1e-4 rad at 50 N m and above).
+
 Instances are independent: a failed one (non-finite or runaway state: status 1; a failed
 condition: status 2) is frozen at its last state and flagged, and no other instance reads
 anything of it.
@@ -29,7 +45,8 @@ from .muscles import Muscles, muscle_pair
 from .outcomes import outcomes_com, outcomes_muscles, outcomes_start
 from .splines import reinterp_acc, spline_eval
 
-RUNAWAY_SPEED = wp.constant(200.0)  # rad/s or m/s: no character moves a DOF this fast unless it blew up
+RUNAWAY_SPEED = wp.constant(200.0)
+ACC_TAU = wp.constant(0.05)  # s: the re-fit's p'' follows the actual one with this time constant  # rad/s or m/s: no character moves a DOF this fast unless it blew up
 
 
 @wp.struct
@@ -51,7 +68,7 @@ class State:
     xfrc: wp.array3d(dtype=float)  # [N, nbody, 6] external forces of the step (contact + push)
     seg_t: wp.array3d(dtype=float)  # [N, nv, S] spline segment start times, s
     seg_c: wp.array3d(dtype=wp.vec4)  # [N, nv, S] segment coefficients
-    seg_n: wp.array2d(dtype=int)  # [N, nv] number of segments
+    seg_n: wp.array2d(dtype=int)  # [N, nv] number of segments; -1: limp (muscles off, no ideal)
     hold: wp.array2d(dtype=float)  # [N, nv] value held outside the segments (last key)
     end_t: wp.array2d(dtype=float)  # [N, nv] time of the last key, s
     push_body: wp.array2d(dtype=int)  # [N, P] body (world excluded) of each push, -1 none
@@ -126,7 +143,10 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
             st.tau[i, k] = 0.0
         else:
             p = st.q[i, m.jnt_qposadr[j]]
-            st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt)
+            limp = int(0)
+            if st.seg_n[i, k] < 0:
+                limp = 1
+            st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt, limp)
     # 5. forward dynamics and integration, unless the state runs away
     accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd)
     ok = int(1)
@@ -149,12 +169,16 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     sense(m, c, st, d, i)
     if st.outcomes.shape[0] > 0:
         outcomes_com(m, d, i, st.outcomes)
-    # 6. re-interpolation toward the ideal state at t + H
+    # 6. re-interpolation toward the ideal state at t + H, from this step's commanded p'' moved
+    # toward the actual one
     for k in range(m.nv):
         j = m.dof_jnt[k]
-        if m.jnt_type[j] != FREE:
+        if m.jnt_type[j] != FREE and st.seg_n[i, k] < 0:  # limp: the command follows the motion
+            st.qdd_cmd[i, k] = st.qdd[i, k]
+        elif m.jnt_type[j] != FREE:
             ideal = spline_eval(st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t, i, k, t + preview)
-            st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], st.qdd[i, k], ideal,
+            seed = st.qdd_cmd[i, k] + wp.min(dt / ACC_TAU, 1.0) * (st.qdd[i, k] - st.qdd_cmd[i, k])
+            st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], seed, ideal,
                                             preview, dt)
     # 7. conditions of the running movements on the new state
     if conditions(pr, sl, m, st, i, 1) == 0:
@@ -166,7 +190,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
 @wp.kernel
 def set_keys_kernel(st: State, ints: wp.array(dtype=int), floats: wp.array3d(dtype=float), S: int):
     """New ideal trajectories for some instances and DOFs. ints: n rows, then D DOFs, then D
-    segment counts; floats [n, D, 5 S + 2]: segment start times (s) [S], coefficients [S, 4],
+    segment counts (-1: the DOF goes limp); floats [n, D, 5 S + 2]: segment start times (s) [S], coefficients [S, 4],
     the value held after the last key and its time (s)."""
     r, c = wp.tid()
     n = floats.shape[0]

@@ -8,6 +8,7 @@ from warpanim.cli import main as cli
 from warpanim.compound import CompoundMovement
 from warpanim.motions import library
 from warpanim.movement import ElementaryMovement, MovementState
+from warpanim.scheduler import EVENT_KINDS
 from warpanim.splines import values_at
 from warpanim.transitions import TransitionError, find_transition
 
@@ -30,6 +31,7 @@ def lib():
 def test_the_library_holds_the_movements_it_promises(lib):
     elementary = [n for n, m in lib.items() if isinstance(m, ElementaryMovement)]
     assert set(ISSUE_LIST) <= set(elementary) and len(elementary) >= 15
+    assert set(lib["go_limp"].limp) == set(lib["go_limp"].dofs) and len(lib["go_limp"].limp) == 30  # all joints
     for name in ("walk_steps", "walk_and_wave", "jump_twice", "sit_stand_walk", "greet"):
         assert isinstance(lib[name], CompoundMovement)
     for m in lib.values():
@@ -155,3 +157,25 @@ def test_standing_balanced_beside_a_gesture_keeps_the_humanoid_up(lib, ch, devic
         wa.Scheduler(sim, lib[name]).run(duration=6.0)
         up[name] = int((sim.q[:, 2] > 0.75).sum())
     assert up == {"wave": 0, "stand_and_wave": 4}
+
+
+def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, device):
+    """go_limp: every strain decays at the fall rate (12.5 / s: none left after 80 ms), the body
+    drops to the ground like the strengthless rag doll, and the movement ends lying there; a
+    movement that keys the DOFs afterwards drives them with the muscles again."""
+    sim = wa.Simulation(ch, 2, device=device)
+    sim.step(200)
+    sched = wa.Scheduler(sim, lib["go_limp"], params={"time": 0.5})
+    sched.run(duration=0.1)
+    assert sim.strain.max() == 0.0
+    sched.run(duration=3.0)
+    assert np.all(sched.status == 1) and np.all(sim.q[:, 2] < 0.4)  # ended lying on the ground
+    ends = sched.events[sched.events["kind"] == EVENT_KINDS.index("end")]
+    assert len(ends) == 2 and np.all(ends["time"] >= 0.7)  # at least `time` after its start at 0.2 s
+    k = ch.dof_index("elbow_flex_r")
+    elbow = lambda: sim.q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]  # noqa: E731
+    limp = elbow().copy()  # folded by the fall, near its limit of 2.62 rad, the arm under the body
+    sim.set_keys("elbow_flex_r", [0.5], np.full((2, 1), 1.2))
+    sim.step(800)
+    assert np.all(limp - elbow() > 0.1) and sim.strain[:, k, 1].min() > 0.9  # the extensor pulls, at full strain
+    assert sim.strain[:, ch.dof_index("knee_flex_r")].max() == 0.0  # the others stay limp

@@ -434,6 +434,8 @@ time = ["swing.time", "back.time"]
     ('[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n[conditions]\nlast = { elapsed = [0, 1] }\n',
      r":6: \[conditions\]: unknown key 'last'"),
     ('name = "x"\n', "needs \\[\\[keys\\]\\]"),
+    ('limp = "shoulder"\n', "limp must be a list of DOF names"),
+    ('limp = ["shoulder"]\n[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n', "'shoulder' is both keyed and limp"),
     ('[[keys]\n', "not valid TOML"),
 ])
 def test_toml_errors_name_file_line_and_fix(tmp_path, text, match):

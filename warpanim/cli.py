@@ -170,6 +170,8 @@ def _motions(args, parser) -> int:
     else:
         import numpy as np
         print("DOFs: " + ", ".join(m.dofs))
+        if m.limp:
+            print("limp (muscles off from its start): " + ", ".join(m.limp))
         defaults = {p.name: np.atleast_1d(p.default) for p in m.params}
         print(f"nominal duration: {float(m.duration(defaults)[0]):g} s (defaults)")
         for role in ("initial", "intermediate", "final"):

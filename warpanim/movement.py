@@ -23,6 +23,9 @@ that start it:
 ``MovementState`` of those n instances, params {name: [n] values}. It returns
 {dof: (times, values)}: times [K] or [n, K] in s from now (> 0, increasing), values [n, K]
 or [K] in rad or m, for DOFs among ``dofs``. Past its last key a DOF holds that value.
+``limp`` names DOFs (among ``dofs``) whose muscles the movement switches off when it starts:
+they go limp (only the passive elastic forces near the joint limits act) until a later
+movement keys them.
 
 Movements written as TOML files are loaded by ``warpanim.load_movement`` (movement_file.py).
 """
@@ -79,6 +82,7 @@ class ElementaryMovement:
     intermediate: Condition | None = None
     final: Condition | None = None
     feedback: bool = False
+    limp: tuple = ()
 
     @property
     def param_dict(self) -> dict[str, Param]:
@@ -115,6 +119,9 @@ class ElementaryMovement:
             if ch.jnt_type[ch.dof_jnt[k]] == 0:
                 raise MovementError(f"movement '{self.name}': '{d}' belongs to the free root, which no "
                                     "muscle drives")
+        stray = [d for d in self.limp if d not in self.dofs]
+        if stray:
+            raise MovementError(f"movement '{self.name}': limp DOF '{stray[0]}' is not among its dofs")
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
             raise MovementError(f"movement '{self.name}': parameter names repeat: {names}")

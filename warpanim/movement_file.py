@@ -5,7 +5,8 @@ An elementary movement::
     name = "raise_arm"                  # default: the file's stem
     doc = "Raise the right arm forward."
     duration = "time"                   # nominal duration, s (number or expression)
-    dofs = ["shoulder_flex_r"]          # default: the DOFs its keys drive
+    dofs = ["shoulder_flex_r"]          # default: the DOFs its keys drive and the limp ones
+    limp = ["elbow_flex_r"]             # DOFs whose muscles it switches off (they go limp)
 
     [params.angle]                      # type, domain, default, unit, doc (warpanim.params)
     type = "float"
@@ -157,7 +158,7 @@ class TomlMovement(ElementaryMovement):
     """An elementary movement read from a TOML file (see the module docstring)."""
 
     def __init__(self, data: dict, w: _Where):
-        allowed = {"name", "doc", "duration", "dofs", "params", "keys", "reach", "conditions"}
+        allowed = {"name", "doc", "duration", "dofs", "limp", "params", "keys", "reach", "conditions"}
         extra = sorted(set(data) - allowed)
         if extra:
             raise w.error(f"unknown key '{extra[0]}' (allowed: {', '.join(sorted(allowed))})", extra[0])
@@ -177,13 +178,20 @@ class TomlMovement(ElementaryMovement):
         for j, k in enumerate(data.get("keys", [])):
             self._keys.append(self._key(j, k, w, names | {"duration"}))
         self._reach = [self._reach_entry(j, r, w, names | {"duration"}) for j, r in enumerate(data.get("reach", []))]
-        if not self._keys and not self._reach:
-            raise w.error("an elementary movement needs [[keys]] or [[reach]] (or [[track]] for a compound)")
+        limp = data.get("limp", [])
+        if not isinstance(limp, list) or not all(isinstance(d, str) for d in limp):
+            raise w.error("limp must be a list of DOF names", "limp")
+        self.limp = tuple(dict.fromkeys(limp))
+        if not self._keys and not self._reach and not self.limp:
+            raise w.error("an elementary movement needs [[keys]], [[reach]] or limp (or [[track]] for a compound)")
         driven = [k[0] for k in self._keys] + [d for r in self._reach for d in r[4]]
-        self.dofs = tuple(data.get("dofs", dict.fromkeys(driven)))
-        for dof in driven:
+        both = [d for d in driven if d in self.limp]
+        if both:
+            raise w.error(f"'{both[0]}' is both keyed and limp", f'"{both[0]}"')
+        self.dofs = tuple(data.get("dofs", dict.fromkeys(driven + list(self.limp))))
+        for dof in driven + list(self.limp):
             if dof not in self.dofs:
-                raise w.error(f"keys for '{dof}', which is not among dofs = {list(self.dofs)}", f'"{dof}"')
+                raise w.error(f"'{dof}' is keyed or limp but not among dofs = {list(self.dofs)}", f'"{dof}"')
         dup = [d for d in dict.fromkeys(driven) if driven.count(d) > 1]
         if dup:
             raise w.error(f"'{dup[0]}' is driven twice ([[keys]] and [[reach]] entries own distinct DOFs)",

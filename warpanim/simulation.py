@@ -3,6 +3,7 @@
     sim = wa.Simulation(ch, num_instances=N, dt=1e-3, device=None)   # ground plane at z = 0
     sim.set_state(q, qd)                   # [N, nq], [N, nv]
     sim.set_keys("knee_flex_l", times, values)   # times [K] or [N, K] s from now, values [N, K]
+    sim.relax(["knee_flex_l"])             # limp: muscles off until keys are set again
     sim.step(n)                            # n steps; on CUDA one captured graph per chunk
     sim.q, sim.qd, sim.tau, sim.strain, sim.support, sim.time, sim.status
 
@@ -241,6 +242,26 @@ class Simulation:
         ints = np.concatenate([rows, dofs, nseg]).astype(np.int32)
         wp.launch(set_keys_kernel, dim=(n, len(dofs)), device=dev, inputs=[
             self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev), S])
+
+    def relax(self, dofs, instances=None):
+        """Switch the muscles of these DOFs (names or indices) off on the given instances (default
+        all N): the DOFs go limp, their strains decay at the fall rate and only the passive
+        elastic forces near the joint limits act, until keys are set for them again (set_keys,
+        or a movement that drives them)."""
+        rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
+        ks = [self.ch.dof_index(d) for d in dofs]
+        if any(self.ch.jnt_type[self.ch.dof_jnt[k]] == 0 for k in ks):
+            raise ValueError("the free root's DOFs have no muscles to relax")
+        if not len(rows) or not ks:
+            return
+        q, _, _, now = self.rows_state(rows)
+        floats = np.zeros((len(rows), len(ks), 5 * self.max_keys + 2), np.float32)
+        floats[:, :, 5 * self.max_keys] = q[:, [self.ch.jnt_qposadr[self.ch.dof_jnt[k]] for k in ks]]
+        floats[:, :, 5 * self.max_keys + 1] = now[:, None]
+        ints = np.concatenate([rows, ks, np.full(len(ks), -1)]).astype(np.int32)
+        wp.launch(set_keys_kernel, dim=(len(rows), len(ks)), device=self.device, inputs=[
+            self._st, wp.array(ints, dtype=int, device=self.device),
+            wp.array(floats, dtype=float, device=self.device), self.max_keys])
 
     def push(self, body: str | int, force, start, duration, instances=None):
         """Push a body (name or index) with force [3] or [n, 3] (N, world, at its CoM) from
