@@ -34,10 +34,9 @@ import warp as wp
 import warpanim as wa
 from warpanim._warp import resolve_device
 from warpanim.compound import CompoundMovement
-from warpanim.dynamics import forward_kinematics
+from warpanim.dynamics import set_down
 from warpanim.motions import library
 from warpanim.muscles import muscle_table
-from warpanim.rotations import qrot
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -88,12 +87,7 @@ def perturbed(ch, n, sigma, seed=0):
     q = np.repeat(ch.rest_pose(), n, 0)
     q[:, 7:] += np.random.default_rng(seed).normal(0.0, sigma, (n, ch.nq - 7))
     q[:, 7:] = np.clip(q[:, 7:], ch.dof_range[6:, 0], ch.dof_range[6:, 1])
-    x = forward_kinematics(ch, q).astype(float)
-    sel = np.isin(ch.support_body, [ch.body_names.index(b) + 1 for b in ("foot_l", "foot_r")])
-    b = ch.support_body[sel] - 1
-    z = (x[:, b, :3] + qrot(x[:, b, 3:], ch.support_pos[0][sel][None]))[..., 2] - ch.support_radius[0][sel]
-    q[:, 2] -= z.min(1) + STANDING_DEPTH
-    return q
+    return set_down(ch, q, STANDING_DEPTH)
 
 
 def stance(ch, n, seconds, sigma, dev, feedback, comp=None):

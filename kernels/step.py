@@ -45,8 +45,8 @@ from .muscles import Muscles, muscle_pair
 from .outcomes import outcomes_com, outcomes_muscles, outcomes_start
 from .splines import reinterp_acc, spline_eval
 
-RUNAWAY_SPEED = wp.constant(200.0)
-ACC_TAU = wp.constant(0.05)  # s: the re-fit's p'' follows the actual one with this time constant  # rad/s or m/s: no character moves a DOF this fast unless it blew up
+RUNAWAY_SPEED = wp.constant(200.0)  # rad/s or m/s: no character moves a DOF this fast unless it blew up
+ACC_TAU = wp.constant(0.05)  # s: the re-fit's p'' follows the actual one with this time constant
 
 
 @wp.struct
@@ -190,8 +190,8 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
 @wp.kernel
 def set_keys_kernel(st: State, ints: wp.array(dtype=int), floats: wp.array3d(dtype=float), S: int):
     """New ideal trajectories for some instances and DOFs. ints: n rows, then D DOFs, then D
-    segment counts (-1: the DOF goes limp); floats [n, D, 5 S + 2]: segment start times (s) [S], coefficients [S, 4],
-    the value held after the last key and its time (s)."""
+    segment counts (-1: the DOF goes limp); floats [n, D, 5 S + 2]: segment start times (s)
+    [S], coefficients [S, 4], the value held after the last key and its time (s)."""
     r, c = wp.tid()
     n = floats.shape[0]
     D = floats.shape[1]

@@ -204,3 +204,29 @@ def test_bad_xfrc_and_character(humanoid, device):
         wa.dynamics.mass_matrix("humanoid", q, device=device)
     with pytest.raises(ValueError, match="unknown device"):
         wa.dynamics.mass_matrix(humanoid, q, device="tpu:7")
+
+
+def test_set_down_puts_the_lowest_geom_point_at_the_asked_depth(humanoid, rng, device):
+    """Perturbed, lifted and sunk humanoid poses set down 0.5 mm deep: the lowest point of any geom,
+    computed by MuJoCo's kinematics (box corners, capsule and sphere bottoms), is 0.5 mm below 0."""
+    q = np.repeat(humanoid.rest_pose(), 6, 0)
+    q[:, 7:] += rng.normal(0.0, 0.1, (6, humanoid.nq - 7))
+    q[:, 2] += rng.uniform(-0.2, 0.3, 6)
+    down = wa.dynamics.set_down(humanoid, q, depth=5e-4, device=device)
+    m = humanoid.mj_model
+    d = mujoco.MjData(m)
+    for qi, di in zip(q, down):
+        assert np.array_equal(qi[[0, 1] + list(range(3, humanoid.nq))], di[[0, 1] + list(range(3, humanoid.nq))])
+        d.qpos[:] = di
+        mujoco.mj_kinematics(m, d)
+        low = np.inf
+        for g in range(m.ngeom):
+            R, c, size = d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], m.geom_size[g]
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                corners = np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * size
+                low = min(low, (c + corners @ R.T)[:, 2].min())
+            elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                low = min(low, c[2] - abs(R[2, 2]) * size[1] - size[0])
+            elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+                low = min(low, c[2] - size[0])
+        assert low == pytest.approx(-5e-4, abs=2e-5)

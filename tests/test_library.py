@@ -179,3 +179,28 @@ def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, dev
     sim.step(800)
     assert np.all(limp - elbow() > 0.1) and sim.strain[:, k, 1].min() > 0.9  # the extensor pulls, at full strain
     assert sim.strain[:, ch.dof_index("knee_flex_r")].max() == 0.0  # the others stay limp
+
+
+def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, device):
+    """32 humanoids, every joint perturbed by N(0, 0.02 rad), set down on the ground: after 3 s,
+    stand (ankle feedback) keeps at least 26 upright, the pose held by keys at most half (the
+    benchmark's 1024 at 60 s on an H100: 93.8 % and 29.6 %)."""
+    n = 32
+    q = np.repeat(ch.rest_pose(), n, 0)
+    q[:, 7:] = np.clip(q[:, 7:] + np.random.default_rng(0).normal(0.0, 0.02, (n, ch.nq - 7)),
+                       ch.dof_range[6:, 0], ch.dof_range[6:, 1])
+    q = wa.dynamics.set_down(ch, q, depth=5e-4)
+    up = {}
+    for name in ("stand", "keys"):
+        sim = wa.Simulation(ch, n, device=device)
+        sim.set_state(q, np.zeros((n, ch.nv)))
+        rest = ch.rest_pose()[0]
+        for k, dof in enumerate(ch.dof_names[6:], 6):
+            if name == "keys" or dof not in lib["stand"].dofs:
+                sim.set_keys(dof, [0.5], np.full((n, 1), rest[ch.jnt_qposadr[ch.dof_jnt[k]]]))
+        if name == "stand":
+            wa.Scheduler(sim, lib["stand"], params={"time": 3.0}, tick=0.01).run(duration=3.0)
+        else:
+            sim.step(3000)
+        up[name] = int(((sim.q[:, 2] > 0.75) & (sim.status == 0)).sum())
+    assert up["stand"] >= 26 and up["keys"] <= n // 2, up

@@ -108,3 +108,22 @@ def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     x = b.out(ch.nbody, 7)
     b.launch(K.forward_kinematics_kernel, x)
     return x.numpy()
+
+
+def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device=None) -> np.ndarray:
+    """q [N, nq] with each instance moved vertically (its free root's z) so that its lowest
+    support point is ``depth`` m below the plane z = ``ground_z``: a pose set down on the ground
+    (standing, a few tenths of a mm deep: 5e-4 for the humanoid), not floating, not inside it."""
+    from .rotations import qrot
+    _batch("q", q, ch.nq)
+    q = np.array(q, float).reshape(-1, ch.nq)
+    free = [j for j, t in enumerate(ch.jnt_type) if t == 0]
+    if not free or not len(ch.support_point_names):
+        raise ValueError(f"character '{ch.name}' needs a free root and support points to be set down")
+    var = np.arange(len(q)) % ch.num_variants
+    x = forward_kinematics(ch, q, device).astype(float)
+    b = ch.support_body - 1
+    p = x[:, b, :3] + qrot(x[:, b, 3:], ch.support_pos[var])
+    low = (p[..., 2] - ch.support_radius[var]).min(1)
+    q[:, ch.jnt_qposadr[free[0]] + 2] -= low - ground_z + depth
+    return q
