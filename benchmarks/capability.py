@@ -3,8 +3,9 @@
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,compliance]
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
-  --sigma (0.02, 0.05), set down on the ground (the root moved so that the lowest foot point is
-  0.5 mm deep, as in quiet standing: no foot starts inside the ground), run the library's
+  --sigma (0.02, 0.05), set down on the ground (wa.dynamics.set_down: the root moved so that the
+  lowest support point, a foot's, is 0.5 mm deep, as in quiet standing: no foot starts inside
+  the ground), run the library's
   ``stand`` for --stance-s (60) s; the share upright (pelvis above 0.75 m, not failed) after each
   time. Peer in the same run: the standing pose held by keys alone.
 * walk: N variants, stride U(0.4, 0.8) m, step time U(0.45, 0.65) s, body scale U(0.85, 1.15),

@@ -39,7 +39,7 @@ def _run_arm(ch, n, device, steps=2000):
 
 def test_strong_arm_meets_every_key(arm, device):
     # 20, 50 and 200 N m; at 20 N m the muscles fall short at times, and the re-fit from the
-    # commanded p'' still meets the keys (from the actual p'' it missed them by 0.047 rad)
+    # filtered p'' still meets the keys (from the actual p'' it missed them by 0.047 rad)
     ch = arm.with_variants(strength_scale=[0.1, 0.25, 1.0])
     _, log = _run_arm(ch, 3, device)
     at_keys = log["q"][np.round(KEY_T * 1000).astype(int) - 1, :, 0]  # [K, N]
