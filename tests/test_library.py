@@ -204,3 +204,16 @@ def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, de
             sim.step(3000)
         up[name] = int(((sim.q[:, 2] > 0.75) & (sim.status == 0)).sum())
     assert up["stand"] >= 26 and up["keys"] <= n // 2, up
+
+
+def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
+    """On a seat 0.44 m high whose front edge is 0.25 m behind the heels (docs/motions.md), sit_down
+    at its defaults ends with the seat group touching and the upper body clear, and stays so."""
+    from warpanim.simulation import ContactParams
+    sim = wa.Simulation(ch, 1, device=device, contact=ContactParams(boxes=[((-0.55, 0.0, 0.22), (0.25, 0.3, 0.22))]))
+    sim.step(20)
+    sched = wa.Scheduler(sim, lib["sit_down"])
+    sched.run(duration=5.0)
+    seated = lambda g: bool(sim.support[0, ch.support_group(g)].any())  # noqa: E731
+    assert sched.status[0] == 1 and seated("seat") and not seated("upper_body")
+    assert 0.45 < sim.q[0, 2] < 0.56  # the pelvis on the seat
