@@ -173,13 +173,14 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     # toward the actual one
     for k in range(m.nv):
         j = m.dof_jnt[k]
-        if m.jnt_type[j] != FREE and st.seg_n[i, k] < 0:  # limp: the command follows the motion
+        if m.jnt_type[j] == FREE:
+            continue
+        if st.seg_n[i, k] < 0:  # limp: the command follows the motion
             st.qdd_cmd[i, k] = st.qdd[i, k]
-        elif m.jnt_type[j] != FREE:
-            ideal = spline_eval(st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t, i, k, t + preview)
-            seed = st.qdd_cmd[i, k] + wp.min(dt / ACC_TAU, 1.0) * (st.qdd[i, k] - st.qdd_cmd[i, k])
-            st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], seed, ideal,
-                                            preview, dt)
+            continue
+        ideal = spline_eval(st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t, i, k, t + preview)
+        seed = st.qdd_cmd[i, k] + wp.min(dt / ACC_TAU, 1.0) * (st.qdd[i, k] - st.qdd_cmd[i, k])
+        st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], seed, ideal, preview, dt)
     # 7. conditions of the running movements on the new state
     if conditions(pr, sl, m, st, i, 1) == 0:
         st.status[i] = 2

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import functools
 import pathlib
-import tomllib
 
 
 @functools.lru_cache(maxsize=1)
@@ -17,15 +16,16 @@ def _load() -> dict:
     """Elementary movements first, then the compounds (which may name them and get transitions
     between them inserted, reasoned with the built-in humanoid's support groups)."""
     from ..character import load_character
-    from ..movement_file import load_movement
+    from ..movement_file import movement_from_dict, read_movement_file
     from .stand import Stand
     out = {"stand": Stand()}
-    paths = sorted(pathlib.Path(__file__).parent.glob("*.toml"))
-    compound = {p: "track" in tomllib.loads(p.read_text()) for p in paths}
+    files = {p: read_movement_file(p) for p in sorted(pathlib.Path(__file__).parent.glob("*.toml"))}
     humanoid = load_character("humanoid")
-    for path in [p for p in paths if not compound[p]] + [p for p in paths if compound[p]]:
-        m = load_movement(path, out, humanoid)
-        out[m.name] = m
+    for compound in (False, True):
+        for path, (data, text) in files.items():
+            if ("track" in data) == compound:
+                m = movement_from_dict(data, path, out, text, humanoid)
+                out[m.name] = m
     return out
 
 

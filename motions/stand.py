@@ -5,7 +5,7 @@ moves back over the middle of the feet, from its offset and velocity (a PD law o
 inverted pendulum, in the character's heading frame): flexion for forward / backward,
 inversion for sideways; the other leg and trunk DOFs are held at the standing pose. Gains:
 ``kp`` (rad per m of offset over the CoM height) and ``kd`` (s). Measured capability:
-benchmarks/balance.py (RESULTS.md, "balance").
+benchmarks/capability.py (RESULTS.md, "capability").
 """
 
 from __future__ import annotations

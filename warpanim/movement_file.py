@@ -99,14 +99,19 @@ def load_movement(path, library: dict | None = None, character=None):
     follow each other get connecting library movements inserted (warpanim.transitions), reasoned
     with ``character``'s support groups when given."""
     path = pathlib.Path(path)
+    data, text = read_movement_file(path)
+    return movement_from_dict(data, path, library, text, character)
+
+
+def read_movement_file(path: pathlib.Path) -> tuple[dict, str]:
+    """The parsed TOML of a movement file and its text (for line numbers in errors)."""
     if not path.is_file():
         raise MovementError(f"{path}: no such movement file")
     text = path.read_text()
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as e:
         raise MovementError(f"{path}: not valid TOML: {e}") from None
-    return movement_from_dict(data, path, library, text, character)
 
 
 def movement_from_dict(data: dict, path, library: dict | None = None, text: str = "", character=None):
@@ -360,6 +365,6 @@ def _compound(data, w, library, character=None):
     try:
         return CompoundMovement(str(data.get("name", w.path.stem)), tracks, syncs, merge=data.get("merge"),
                                 group=data.get("group"), defaults=data.get("params"), doc=str(data.get("doc", "")),
-                                 library=library, character=character)
+                                library=library, character=character)
     except (MovementError, ParamError) as e:
         raise w.error(str(e)) from None
