@@ -15,9 +15,10 @@
   x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a push, the baseline): the share
   upright 3 s after the push starts at 350 N, and per direction the largest force whose pushes
   all instances survive.
-* compliance: over the first 5 s of the stance and walk runs, after every step (every scheduler
-  tick in the scheduled runs): strains within [0, 1] (so no muscle pulls more than StrainF * VFC)
-  and no strain changing faster than its rise / fall rate (StrainSpd).
+* compliance: over every step of every instance of the stance and walk runs (accumulated on
+  the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
+  StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
+  (at most 1: StrainSpd).
 Prints the tables, writes benchmarks/capability.png (matplotlib, when installed) and appends to
 benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking, >= 95 % push survival.
 """
@@ -37,7 +38,6 @@ from warpanim._warp import resolve_device
 from warpanim.compound import CompoundMovement
 from warpanim.dynamics import set_down
 from warpanim.motions import library
-from warpanim.muscles import muscle_table
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -55,32 +55,18 @@ def upright(sim):
 
 
 class Compliance:
-    """Worst strain, and worst strain change per second relative to its rise / fall rate, over
-    the samples it is given (the strains and the simulated time of each)."""
+    """Highest strain and fastest strain change (share of its rise / fall rate) of any muscle,
+    over every step of every instance of the simulations it sees (their outcomes, accumulated
+    on the device)."""
 
-    def __init__(self, ch):
-        mt = muscle_table(ch)
-        self.rate = np.maximum(mt["rise"], mt["fall"])[None, :, None]
-        self.prev, self.worst, self.worst_rate, self.samples = None, 0.0, 0.0, 0
+    def __init__(self):
+        self.worst, self.worst_rate, self.steps = 0.0, 0.0, 0
 
-    def see(self, strain, t):
-        if self.prev is not None and t > self.prev[1]:
-            change = np.abs(strain - self.prev[0]) / (self.rate * (t - self.prev[1]) + 1e-6)
-            self.worst_rate = max(self.worst_rate, float(change.max()))
-        self.worst, self.prev, self.samples = max(self.worst, float(strain.max())), (strain, t), self.samples + 1
-
-
-def run_checked(sim, sched, seconds, comp):
-    """Advance by seconds; with comp, sample the strains after every step (every scheduler tick
-    with a scheduler: the bound on the change scales with the time between samples)."""
-    steps = int(round(seconds / sim.dt))
-    if comp is None:
-        sched.run(duration=seconds) if sched else sim.step(steps)
-        return
-    end = float(sim.time) + seconds - 0.5 * sim.dt
-    while float(sim.time) < end:
-        sched.run(duration=sim.dt) if sched else sim.step(1)
-        comp.see(sim.strain.copy(), float(sim.time))
+    def see(self, sim):
+        o = sim.outcomes()
+        self.worst = max(self.worst, float(o["muscle_peak"].max()))
+        self.worst_rate = max(self.worst_rate, float(o["strain_rate_peak"].max()))
+        self.steps += sim.n * sim.steps
 
 
 def perturbed(ch, n, sigma, seed=0):
@@ -92,7 +78,7 @@ def perturbed(ch, n, sigma, seed=0):
 
 
 def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
-    sim = wa.Simulation(ch, n, device=dev)
+    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None)
     sim.set_state(perturbed(ch, n, sigma), np.zeros((n, ch.nv)))
     rest, stand = ch.rest_pose()[0], library()["stand"]
     for k, name in enumerate(ch.dof_names[6:], 6):
@@ -101,12 +87,14 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     sched = wa.Scheduler(sim, stand, params={"time": float(seconds)}, tick=0.01) if feedback else None
     share = []
     for s in range(int(seconds)):
-        run_checked(sim, sched, 1.0, comp if s < 5 else None)  # compliance over the first 5 s
+        sched.run(duration=1.0) if sched else sim.step(int(round(1.0 / sim.dt)))
         share.append(float(upright(sim).mean()))
+    if comp is not None:
+        comp.see(sim)
     return np.array(share)
 
 
-def walk_setup(n, dev, cycles, seed=1):
+def walk_setup(n, dev, cycles, seed=1, outcomes=False):
     """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed)."""
     lib = library()
     rng = np.random.default_rng(seed)
@@ -115,22 +103,24 @@ def walk_setup(n, dev, cycles, seed=1):
     labels = ["walk_start"] + ["walk_cycle"] + [f"walk_cycle#{k}" for k in range(2, cycles + 1)] + ["walk_stop"]
     walk = CompoundMovement("walk_far", [parts], merge={p: [f"{lab}.{p}" for lab in labels] for p in ("stride", "step")})
     ch = wa.load_character("humanoid").with_variants(body_scale=scale)
-    sim = wa.Simulation(ch, n, device=dev)
+    sim = wa.Simulation(ch, n, device=dev, outcomes=outcomes)
     return sim, wa.Scheduler(sim, walk, params={"stride": stride, "step": step}), step
 
 
 def walk(n, dev, distance, comp=None):
     cycles = int(np.ceil(distance / (2 * 0.4)))
-    sim, sched, step = walk_setup(n, dev, cycles)
+    sim, sched, step = walk_setup(n, dev, cycles, outcomes=comp is not None)
     x0, best, t = sim.q[:, 0].copy(), np.zeros(n), 0.0
     total = (2 * cycles + 2) * step.max() + 1.0
     arrived = np.zeros(n, bool)
     while t < total and not np.all(sched.status != 0):
-        run_checked(sim, sched, 0.5, comp if t < 5 else None)
+        sched.run(duration=0.5)
         t += 0.5
         d = sim.q[:, 0] - x0
         arrived |= upright(sim) & (d >= distance)
         best = np.maximum(best, np.where(sim.status == 0, d, best))
+    if comp is not None:
+        comp.see(sim)
     return arrived, best
 
 
@@ -161,7 +151,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     dev, only = resolve_device(args.device), set(args.only.split(","))
     ch, n = wa.load_character("humanoid"), args.instances
-    comp = Compliance(ch) if "compliance" in only else None
+    comp = Compliance() if "compliance" in only else None
     lines, plots, t0 = [], {}, time.perf_counter()
     if "stance" in only:
         sigmas = [float(x) for x in args.sigma.split(",")]
@@ -169,9 +159,9 @@ def main(argv=None):
         lines += [f"Quiet stance, {n:,} humanoids, joints perturbed by N(0, sigma) and set down on the ground: "
                   "share upright", "", "| controller | sigma (rad) | " + " | ".join(f"{s} s" for s in marks) + " |",
                   "|---" * (len(marks) + 2) + "|"]
-        for k, sigma in enumerate(sigmas):
-            fb = stance(ch, n, args.stance_s, sigma, dev, True, comp if k == 0 else None)
-            keys = stance(ch, n, args.stance_s, sigma, dev, False)
+        for sigma in sigmas:
+            fb = stance(ch, n, args.stance_s, sigma, dev, True, comp)
+            keys = stance(ch, n, args.stance_s, sigma, dev, False, comp)
             for name, share in (("library `stand` (ankle feedback)", fb), ("pose held by keys (peer)", keys)):
                 lines.append(f"| {name} | {sigma:g} | " + " | ".join(f"{100 * share[s - 1]:.1f} %" for s in marks) + " |")
             plots.setdefault("stance", []).append((sigma, fb, keys))
@@ -197,7 +187,8 @@ def main(argv=None):
                   + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg {m:g} N" for i, m in enumerate(most))]
         plots["push"] = shares[350.0]
     if comp is not None:
-        lines += ["", f"Muscle compliance over {comp.samples:,} samples (up to the first 5 s of the runs above): highest "
+        lines += ["", f"Muscle compliance over every step of every instance of the stance and walk runs above "
+                  f"(up to {comp.steps:,} instance-steps; a failed instance stops): highest "
                   f"strain {comp.worst:.4f} (limit 1: StrainF x VFC), fastest strain change {comp.worst_rate:.4f} of "
                   "its rise / fall rate (limit 1: StrainSpd)."]
     lines += ["", f"Wall time: {time.perf_counter() - t0:.0f} s."]

@@ -113,3 +113,13 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
     strain[i, k, active] = wp.clamp(s, 0.0, 1.0)
     strain[i, k, passive] = wp.max(strain[i, k, passive] - mu.fall[k] * dt, 0.0)
     return sign * cap * strain[i, k, active] + relax_force
+
+
+@wp.func
+def strain_rate(mu: Muscles, k: int, before: float, after: float, dt: float):
+    """How fast a strain changed in a step, as a share of its limit: the rise (up) or fall
+    (down) rate of DOF k. At most 1 for every step of muscle_pair."""
+    change = after - before
+    if change > 0.0:
+        return change / wp.max(mu.rise[k] * dt, 1.0e-12)
+    return -change / wp.max(mu.fall[k] * dt, 1.0e-12)

@@ -19,7 +19,8 @@ USE_PEAK = wp.constant(9)  # highest strain of any muscle, in [0, 1]
 USE_SUM = wp.constant(10)  # sum over steps of the mean active strain over the actuated DOFs
 WORK = wp.constant(11)  # J, muscle work sum |tau qd| dt (positive and negative)
 SAMPLES = wp.constant(12)  # steps accumulated
-NOUT = 13
+RATE_PEAK = wp.constant(13)  # fastest strain change of any muscle in a step, share of its rise / fall rate
+NOUT = 14
 
 
 @wp.func
@@ -50,8 +51,9 @@ def outcomes_start(m: Model, d: Data, i: int, out: wp.array2d(dtype=float)):
 
 @wp.func
 def outcomes_muscles(m: Model, i: int, qd: wp.array2d(dtype=float), tau: wp.array2d(dtype=float),
-                     strain: wp.array3d(dtype=float), dt: float, out: wp.array2d(dtype=float)):
-    """Muscle use and work of this step's forces tau at velocities qd."""
+                     strain: wp.array3d(dtype=float), rate: float, dt: float, out: wp.array2d(dtype=float)):
+    """Muscle use and work of this step's forces tau at velocities qd; ``rate``: this step's
+    fastest strain change (share of its rise / fall rate)."""
     use = float(0.0)
     peak = out[i, USE_PEAK]
     work = float(0.0)
@@ -64,6 +66,7 @@ def outcomes_muscles(m: Model, i: int, qd: wp.array2d(dtype=float), tau: wp.arra
             work = work + wp.abs(tau[i, k] * qd[i, k]) * dt
             n = n + 1
     out[i, USE_PEAK] = peak
+    out[i, RATE_PEAK] = wp.max(out[i, RATE_PEAK], rate)
     out[i, USE_SUM] = out[i, USE_SUM] + use / float(wp.max(n, 1))
     out[i, WORK] = out[i, WORK] + work
 

@@ -41,7 +41,7 @@ from .conditions import Programs, Slots, check_conditions
 from .contact import Contact, contact_forces
 from .dynamics import FREE, Data, Model, accelerations, com_velocity, hybrid, kinematics
 from .integrate import integrate
-from .muscles import Muscles, muscle_pair
+from .muscles import Muscles, muscle_pair, strain_rate
 from .outcomes import outcomes_com, outcomes_muscles, outcomes_start
 from .splines import reinterp_acc, spline_eval
 
@@ -137,6 +137,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc, 1, st.need)
     # 4. muscles
     v = i % m.nvariant
+    rate = float(0.0)  # the fastest strain change of this step, share of its limit
     for k in range(m.nv):
         j = m.dof_jnt[k]
         if m.jnt_type[j] == FREE:
@@ -146,7 +147,11 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
             limp = int(0)
             if st.seg_n[i, k] < 0:
                 limp = 1
+            s0 = st.strain[i, k, 0]
+            s1 = st.strain[i, k, 1]
             st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt, limp)
+            rate = wp.max(rate, wp.max(strain_rate(mu, k, s0, st.strain[i, k, 0], dt),
+                                       strain_rate(mu, k, s1, st.strain[i, k, 1], dt)))
     # 5. forward dynamics and integration, unless the state runs away
     accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd)
     ok = int(1)
@@ -159,7 +164,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
         record(st, i, frames, slot)
         return
     if st.outcomes.shape[0] > 0:
-        outcomes_muscles(m, i, st.qd, st.tau, st.strain, dt, st.outcomes)
+        outcomes_muscles(m, i, st.qd, st.tau, st.strain, rate, dt, st.outcomes)
     integrate(m, i, st.q, st.qd, st.qdd, dt)
     n = st.nstep[i] + 1
     st.nstep[i] = n

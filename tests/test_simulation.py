@@ -429,18 +429,24 @@ def test_outcomes_against_per_step_reference(humanoid, device):
             mujoco.mj_comPos(mjm, mjd)
             out.append(mjd.subtree_com[0].copy())
         return out
-    work, peak, use, comz = np.zeros(n), np.zeros(n), np.zeros(n), [com(sim.q)]
+    mt = muscle_table(humanoid)
+    work, peak, use, comz, rate = np.zeros(n), np.zeros(n), np.zeros(n), [com(sim.q)], np.zeros(n)
     for _ in range(300):
-        qd0 = sim.qd.astype(float)
+        qd0, s0 = sim.qd.astype(float), sim.strain[:, 6:].astype(float)
         sim.step(1)
         work += np.abs(sim.tau.astype(float) * qd0).sum(1) * 1e-3
         s = sim.strain.max(2)[:, 6:]  # the actuated DOFs (after the free root's 6)
         peak, use = np.maximum(peak, s.max(1)), use + s.mean(1)
+        change = sim.strain[:, 6:].astype(float) - s0  # [n, nv - 6, 2]
+        limit = np.where(change > 0, mt["rise"][6:, None], mt["fall"][6:, None]) * 1e-3
+        rate = np.maximum(rate, (np.abs(change) / limit).max((1, 2)))
         comz.append(com(sim.q))
     comz = np.array(comz)  # [1 + steps, n, 3]
     o = sim.outcomes()
     np.testing.assert_allclose(o["work"], work, rtol=1e-4)
     np.testing.assert_allclose(o["muscle_peak"], peak, rtol=1e-6)
+    np.testing.assert_allclose(o["strain_rate_peak"], rate, rtol=1e-3)
+    assert np.all(rate > 0.5) and np.all(o["strain_rate_peak"] <= 1 + 1e-4)  # the keyed knee rose at its limit
     np.testing.assert_allclose(o["muscle_mean"], use / 300, rtol=1e-4)
     np.testing.assert_allclose(o["com_height_final"], comz[-1, :, 2], atol=2e-5)
     np.testing.assert_allclose(o["com_height_min"], comz[:, :, 2].min(0), atol=2e-5)

@@ -373,7 +373,9 @@ class Simulation:
         """What each instance did since the last ``set_state`` (accumulated by every step on the
         device), each [N]: com_height_min / _mean / _max / _final (m), distance (horizontal
         displacement of the centre of mass, m), path_length (its horizontal path, m),
-        muscle_peak (highest strain of any muscle, in [0, 1]), muscle_mean (time mean of the
+        muscle_peak (highest strain of any muscle, in [0, 1]: no muscle pulled more than
+        StrainF VFC), strain_rate_peak (fastest change of any strain in one step, as a share of
+        its rise or fall rate: at most 1 when StrainSpd held), muscle_mean (time mean of the
         mean active strain over the actuated DOFs), work (muscle work, sum of |tau qd| dt, J).
         A failed instance's values stop where it was frozen."""
         if self._st.outcomes.shape[0] == 0:
@@ -386,6 +388,7 @@ class Simulation:
                 "com_height_max": o[:, oc.COM_Z_MAX], "com_height_final": com[:, 2],
                 "distance": np.hypot(*(com[:, :2] - o[:, oc.START_X:oc.START_X + 2]).T),
                 "path_length": o[:, oc.PATH], "muscle_peak": o[:, oc.USE_PEAK],
+                "strain_rate_peak": o[:, oc.RATE_PEAK],
                 "muscle_mean": o[:, oc.USE_SUM] / samples, "work": o[:, oc.WORK]}
 
     @property

@@ -8,7 +8,8 @@ never runs a batch twice. The merged table has each row exactly once, in row ord
 
     variant, replicate, <one column per swept key>, status (done / failed / broken / running),
     stop_movement, stop_condition, stop_time (s), distance, path_length (m), com_height_min /
-    _mean / _max / _final (m), muscle_peak, muscle_mean (strain, in [0, 1]), work (J)
+    _mean / _max / _final (m), muscle_peak, muscle_mean (strain, in [0, 1]), strain_rate_peak (share of
+    the rise / fall rate), work (J)
 
 written as ``outcomes.parquet`` (pyarrow) or ``outcomes.csv``, with ``summary.png`` (matplotlib)
 and the printed summary. Backends: "local" runs the batches in this process, over one or
@@ -37,7 +38,7 @@ from .atomic import atomic_path
 from .sweep_spec import SweepError, SweepSpec, check_sweep, parse_sweep, push_key
 
 OUTCOMES = ("distance", "path_length", "com_height_min", "com_height_mean", "com_height_max", "com_height_final",
-            "muscle_peak", "muscle_mean", "work")
+            "muscle_peak", "strain_rate_peak", "muscle_mean", "work")
 MEMORY_SHARE = 0.5  # of the device's free memory a batch may take
 CPU_BATCH = 1024  # most instances per batch on the CPU (a kernel runs on one thread there)
 
