@@ -1,11 +1,23 @@
 """``stand``: quiet stance with balance, a feedback movement (keys recomputed at every tick).
 
-Ankle strategy: each tick the ankles are keyed to lean the body so that the centre of mass
-moves back over the middle of the feet, from its offset and velocity (a PD law on the
-inverted pendulum, in the character's heading frame): flexion for forward / backward,
-inversion for sideways; the other leg and trunk DOFs are held at the standing pose. Gains:
-``kp`` (rad per m of offset over the CoM height) and ``kd`` (s). Measured capability:
-benchmarks/capability.py (RESULTS.md, "capability").
+Each tick it decides where the pelvis should be and poses both legs for it from where the feet
+are, so that the two legs never push against each other through the ground:
+
+* balance: the centre of mass should move to ``-(kp e + kd v)`` from the middle of the feet, e
+  its horizontal offset from there (m) and v the root's horizontal velocity (m/s), both in
+  world axes; so the pelvis is sent by the difference, upright, facing its heading, as high as
+  the legs reach (REACH of their length: straight knees, as in standing);
+* posture: the hips, knees and ankles are solved in closed form (motions/legs.py) for the
+  ankles where they are and the feet level; the spine is held straight.
+
+Measured capability: benchmarks/capability.py (RESULTS.md, "capability"). Against the ankle
+strategy it replaces (legs and spine held at the standing pose, the ankles keyed to lean the
+body by -(kp e + kd v) / h), 128 humanoids, every joint perturbed by N(0, sigma) and set down on
+the ground, CPU, upright after 6 s: 99.2 % against 94.5 % at sigma 0.02 rad, 89.1 % against
+64.1 % at 0.05 rad. Tried there and not kept: the pelvis lower (the ankles 0.98 and 0.99 of the
+reach below the hips: 86 % and 95 % at 0.02 rad), kp 0.25 and 1, kd 0.05 and 0.2 (no better than
+0.5 and 0.1), the CoM velocity from the kinematics instead of the root's (no better), the feet
+kept level for the pelvis' actual tilt (unstable: a flat foot's ankle then tilts the body on).
 """
 
 from __future__ import annotations
@@ -18,19 +30,21 @@ from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 
-HELD = ("hip_flex_l", "hip_flex_r", "hip_abd_l", "hip_abd_r", "knee_flex_l", "knee_flex_r", "spine_flex",
-        "spine_bend")
-MID_FOOT = (0.05, 0.0, 0.0)  # m in the foot's frame: the middle of the sole, ahead of the ankle
+from .legs import REACH, centre_of_mass, leg_ik, segments
+
+LEGS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"))
+MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
+LEG_LENGTH = 0.860627  # m: l1 + l2 of the humanoid at body scale 1
 LEAD = 0.04  # s: how far ahead of now each tick's key lies
 
 
 class Stand(ElementaryMovement):
     name = "stand"
-    doc = "Quiet stance for `time` s, balanced by the ankles (centre of mass kept over the middle of the feet)."
-    dofs = ("ankle_flex_l", "ankle_flex_r", "ankle_inv_l", "ankle_inv_r") + HELD
+    doc = "Quiet stance for `time` s, balanced: the pelvis kept over the feet, the legs posed from where the feet are."
+    dofs = LEGS + ("spine_flex", "spine_bend")
     params = (Param("time", "float", (0.1, 3600.0), 5.0, "s", "how long to stand"),
-              Param("kp", "float", (0.0, 10.0), 0.5, "rad", "lean per unit of CoM offset / CoM height"),
-              Param("kd", "float", (0.0, 2.0), 0.1, "s", "lean per unit of CoM velocity / CoM height"))
+              Param("kp", "float", (0.0, 10.0), 0.5, "", "CoM sent to -kp times its offset from the middle of the feet"),
+              Param("kd", "float", (0.0, 2.0), 0.1, "s", "and to -kd times its velocity"))
     initial = Support("feet")
     intermediate = Support("body", present=False)
     final = Elapsed(at_least=1.0, relative=True)
@@ -43,22 +57,23 @@ class Stand(ElementaryMovement):
         ch = state.character
         n = len(state.q)
         q, qd = state.q.astype(float), state.qd.astype(float)
-        x = forward_kinematics(ch, q).astype(float)  # [n, nbody, 7]
         var = np.arange(n) % ch.num_variants
-        mass, ipos = ch.body_mass[var][:, 1:], ch.body_ipos[var][:, 1:]
-        com = (mass[..., None] * (x[..., :3] + qrot(x[..., 3:], ipos))).sum(1) / mass.sum(1)[:, None]
-        feet = [ch.body_names.index(b) for b in ("foot_l", "foot_r")]
-        mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT) for b in feet], 0)
+        x = forward_kinematics(ch, q).astype(float)  # [n, nbody, 7]
+        l1, l2, hip_y = segments(ch, var)
+        scale = (l1 + l2) / LEG_LENGTH
+        feet = {s: ch.body_names.index(f"foot_{s}") for s in "lr"}
+        mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT * scale[:, None]) for b in feet.values()], 0)
+        e = centre_of_mass(ch, x, var)[:, :2] - mid[:, :2]
+        goal = -(params["kp"][:, None] * e + params["kd"][:, None] * qd[:, :2])
+        pelvis = x[:, ch.body_names.index("pelvis"), :2] + goal - e
+        height = REACH * (l1 + l2)  # the ankles below the hips
         yaw = heading(q[:, 3:7])
-        cy, sy = np.cos(yaw), np.sin(yaw)
-        in_heading = lambda v: (cy * v[:, 0] + sy * v[:, 1], -sy * v[:, 0] + cy * v[:, 1])  # noqa: E731
-        ex, ey = in_heading(com[:, :2] - mid[:, :2])
-        vx, vy = in_heading(qd[:, :2])
-        h = np.maximum(com[:, 2] - mid[:, 2], 0.3)
-        kp, kd = params["kp"], params["kd"]
-        sag, lat = (kp * ex + kd * vx) / h, (kp * ey + kd * vy) / h
+        fwd, left = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
         T = np.full((n, 1), LEAD)
-        out = {d: (T, np.zeros((n, 1))) for d in HELD}
-        out.update(ankle_flex_l=(T, -sag[:, None]), ankle_flex_r=(T, -sag[:, None]),
-                   ankle_inv_l=(T, lat[:, None]), ankle_inv_r=(T, -lat[:, None]))
+        out = {"spine_flex": (T, np.zeros((n, 1))), "spine_bend": (T, np.zeros((n, 1)))}
+        for s in "lr":
+            d = x[:, feet[s], :2] - (pelvis + (hip_y * (1.0 if s == "l" else -1.0))[:, None] * left)
+            angles = leg_ik((d * fwd).sum(1), (d * left).sum(1), -height, l1, l2, s)
+            for j, a in zip(("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"), angles):
+                out[f"{j}_{s}"] = (T, a[:, None])
         return out

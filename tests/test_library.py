@@ -181,13 +181,41 @@ def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, dev
     assert sim.strain[:, ch.dof_index("knee_flex_r")].max() == 0.0  # the others stay limp
 
 
+def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
+    """motions/legs.py's closed-form leg: for targets over the reach, both sides, MuJoCo's
+    mj_kinematics puts the ankle at the target from the hip and the foot level (both to 1e-9);
+    beyond the reach the ankle goes REACH along the same direction."""
+    import mujoco
+    from warpanim.motions.legs import REACH, leg_ik, segments
+    m = ch.mj_model
+    d = mujoco.MjData(m)
+    l1, l2, hip_y = segments(ch, np.zeros(1, int))
+    rng = np.random.default_rng(3)
+    adr = lambda name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]]  # noqa: E731
+    for side in "lr":
+        for k in range(40):
+            t = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.15, 0.15), -rng.uniform(0.55, 0.9)])
+            angles = leg_ik(*t[:, None], l1, l2, side)
+            d.qpos[:] = m.qpos0
+            for j, a in zip(("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"), angles):
+                d.qpos[adr(f"{j}_{side}")] = a[0]
+            mujoco.mj_kinematics(m, d)
+            hip = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"thigh_{side}")]
+            foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"foot_{side}")
+            reach = np.linalg.norm(t) <= REACH * (l1 + l2)[0]
+            want = t if reach else t / np.linalg.norm(t) * REACH * (l1 + l2)[0]
+            np.testing.assert_allclose(d.xpos[foot] - hip, want, atol=1e-9)
+            up = d.xmat[foot].reshape(3, 3)[:, 2]
+            np.testing.assert_allclose(up, [0, 0, 1], atol=1e-9)
+
+
 def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, device):
-    """32 humanoids, every joint perturbed by N(0, 0.02 rad), set down on the ground: after 3 s,
-    stand (ankle feedback) keeps at least 26 upright, the pose held by keys at most half (the
-    benchmark's 1024 at 60 s on an H100: 93.8 % and 29.6 %)."""
+    """32 humanoids, every joint perturbed by N(0, 0.05 rad), set down on the ground: after 3 s,
+    stand keeps at least 28 upright (the share of 128 at 6 s on the CPU: 89 %, stand.py), the pose
+    held by keys at most 4 (8 % in the benchmark)."""
     n = 32
     q = np.repeat(ch.rest_pose(), n, 0)
-    q[:, 7:] = np.clip(q[:, 7:] + np.random.default_rng(0).normal(0.0, 0.02, (n, ch.nq - 7)),
+    q[:, 7:] = np.clip(q[:, 7:] + np.random.default_rng(0).normal(0.0, 0.05, (n, ch.nq - 7)),
                        ch.dof_range[6:, 0], ch.dof_range[6:, 1])
     q = wa.dynamics.set_down(ch, q, depth=5e-4)
     up = {}
@@ -203,7 +231,7 @@ def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, de
         else:
             sim.step(3000)
         up[name] = int(((sim.q[:, 2] > 0.75) & (sim.status == 0)).sum())
-    assert up["stand"] >= 26 and up["keys"] <= n // 2, up
+    assert up["stand"] >= 28 and up["keys"] <= 4, up
 
 
 def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):

@@ -1,0 +1,54 @@
+"""Leg geometry of the built-in humanoid, for movements that pose the legs from foot positions.
+
+Each leg is hip_flex (about -Y), hip_abd (about +X on the left, -X on the right), knee_flex
+(about +Y) and ankle_flex (about -Y), ankle_inv (about -X on the left, +X on the right), with
+hip_rot and knee_rot at 0; the thigh and the shin are straight segments of lengths l1 (hip to
+knee) and l2 (knee to ankle), taken per variant from the character's body offsets.
+``leg_ik`` solves that chain in closed form, vectorised over instances.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from warpanim.rotations import qrot
+
+SIDE_SIGN = {"l": 1.0, "r": -1.0}  # +Y is the left side
+REACH = 0.999  # of l1 + l2: the farthest an ankle is put from its hip (a straight knee is singular)
+
+
+def leg_ik(X, Y, Z, l1, l2, side):
+    """Joint angles (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv) [n], rad, that put the
+    ankle at (X, Y, Z) [n] m from the hip joint, in the frame of an upright pelvis (X forward,
+    Y left, Z up), with the foot level (its sole parallel to the pelvis' XY plane). An ankle out
+    of reach is put at REACH along the same direction."""
+    d = np.clip(np.sqrt(X * X + Y * Y + Z * Z), 0.05, REACH * (l1 + l2))
+    knee = np.arccos(np.clip((d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0))
+    vx, vz = -l2 * np.sin(knee), -l1 - l2 * np.cos(knee)  # the ankle in the thigh's frame (knee bent)
+    scale = d / np.sqrt(X * X + Y * Y + Z * Z)
+    X, Y, Z = X * scale, Y * scale, Z * scale
+    roll = np.arcsin(np.clip(Y / np.abs(vz), -1.0, 1.0))  # abduction, as a rotation about +X
+    flex = np.arctan2(Z, X) - np.arctan2(vz * np.cos(roll), vx)
+    flex = (flex + np.pi) % (2 * np.pi) - np.pi
+    # the ankle's two angles that turn the shin's frame back to level: u = the world's up in the
+    # shin's frame, R_shin = R_y(-flex) R_x(roll) R_y(knee), and up = R_y(-ankle) R_x(-inv') e_z
+    cf, sf, cr, sr, ck, sk = np.cos(flex), np.sin(flex), np.cos(roll), np.sin(roll), np.cos(knee), np.sin(knee)
+    up_thigh = np.stack([sf, cf * sr, cf * cr], -1)  # R_x(roll)^T R_y(-flex)^T e_z
+    u = np.stack([ck * up_thigh[..., 0] - sk * up_thigh[..., 2], up_thigh[..., 1],
+                  sk * up_thigh[..., 0] + ck * up_thigh[..., 2]], -1)  # R_y(knee)^T
+    sign = SIDE_SIGN[side]
+    return flex, sign * roll, knee, -np.arctan2(u[..., 0], u[..., 2]), sign * np.arcsin(np.clip(u[..., 1], -1, 1))
+
+
+def segments(ch, var):
+    """(l1, l2, hip_y) [n] m for variants var [n]: thigh and shin lengths and the hip joints'
+    distance from the pelvis' sagittal plane."""
+    names = ch.body_names.index
+    pos = np.asarray(ch.body_pos)[var]  # [n, nbody + 1, 3], world body first
+    return (-pos[:, names("shin_l") + 1, 2], -pos[:, names("foot_l") + 1, 2], np.abs(pos[:, names("thigh_l") + 1, 1]))
+
+
+def centre_of_mass(ch, x, var):
+    """Centre of mass [n, 3] m of body poses x [n, nbody, 7] (forward_kinematics) of variants var [n]."""
+    mass, ipos = ch.body_mass[var][:, 1:], ch.body_ipos[var][:, 1:]
+    return (mass[..., None] * (x[..., :3] + qrot(x[..., 3:], ipos))).sum(1) / mass.sum(1)[:, None]
