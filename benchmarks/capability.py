@@ -162,8 +162,9 @@ def main(argv=None):
         for sigma in sigmas:
             fb = stance(ch, n, args.stance_s, sigma, dev, True, comp)
             keys = stance(ch, n, args.stance_s, sigma, dev, False, comp)
-            for name, share in (("library `stand` (ankle feedback)", fb), ("pose held by keys (peer)", keys)):
+            for name, share in (("library `stand` (balance feedback)", fb), ("pose held by keys (peer)", keys)):
                 lines.append(f"| {name} | {sigma:g} | " + " | ".join(f"{100 * share[s - 1]:.1f} %" for s in marks) + " |")
+                print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)  # a row as soon as it is measured
             plots.setdefault("stance", []).append((sigma, fb, keys))
     if "walk" in only:
         arrived, best = walk(n, dev, args.distance, comp)
@@ -187,7 +188,7 @@ def main(argv=None):
                   + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg {m:g} N" for i, m in enumerate(most))]
         plots["push"] = shares[350.0]
     if comp is not None:
-        lines += ["", f"Muscle compliance over every step of every instance of the stance and walk runs above "
+        lines += ["", f"Muscle compliance over every step of every instance of the runs above "
                   f"(up to {comp.steps:,} instance-steps; a failed instance stops): highest "
                   f"strain {comp.worst:.4f} (limit 1: StrainF x VFC), fastest strain change {comp.worst_rate:.4f} of "
                   "its rise / fall rate (limit 1: StrainSpd)."]
