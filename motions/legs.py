@@ -22,16 +22,16 @@ def leg_ik(X, Y, Z, l1, l2, side):
     ankle at (X, Y, Z) [n] m from the hip joint, in the frame of an upright pelvis (X forward,
     Y left, Z up), with the foot level (its sole parallel to the pelvis' XY plane). An ankle out
     of reach is put at REACH along the same direction."""
-    d = np.clip(np.sqrt(X * X + Y * Y + Z * Z), 0.05, REACH * (l1 + l2))
+    norm = np.maximum(np.sqrt(X * X + Y * Y + Z * Z), 1e-9)
+    d = np.clip(norm, 0.05, REACH * (l1 + l2))
     knee = np.arccos(np.clip((d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0))
     vx, vz = -l2 * np.sin(knee), -l1 - l2 * np.cos(knee)  # the ankle in the thigh's frame (knee bent)
-    scale = d / np.sqrt(X * X + Y * Y + Z * Z)
-    X, Y, Z = X * scale, Y * scale, Z * scale
+    X, Y, Z = X * d / norm, Y * d / norm, Z * d / norm
     roll = np.arcsin(np.clip(Y / np.abs(vz), -1.0, 1.0))  # abduction, as a rotation about +X
     flex = np.arctan2(Z, X) - np.arctan2(vz * np.cos(roll), vx)
     flex = (flex + np.pi) % (2 * np.pi) - np.pi
-    # the ankle's two angles that turn the shin's frame back to level: u = the world's up in the
-    # shin's frame, R_shin = R_y(-flex) R_x(roll) R_y(knee), and up = R_y(-ankle) R_x(-inv') e_z
+    # the ankle's two angles that turn the shin's frame back to level: u, the pelvis' up in the
+    # shin's frame (R_shin = R_y(-flex) R_x(roll) R_y(knee)), must be R_y(-ankle_flex) R_x(-roll') e_z
     cf, sf, cr, sr, ck, sk = np.cos(flex), np.sin(flex), np.cos(roll), np.sin(roll), np.cos(knee), np.sin(knee)
     up_thigh = np.stack([sf, cf * sr, cf * cr], -1)  # R_x(roll)^T R_y(-flex)^T e_z
     u = np.stack([ck * up_thigh[..., 0] - sk * up_thigh[..., 2], up_thigh[..., 1],
