@@ -137,7 +137,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc, 1, st.need)
     # 4. muscles
     v = i % m.nvariant
-    rate = float(0.0)  # the fastest strain change of this step, share of its limit
+    rate = float(0.0)  # the fastest strain change of this step, share of its limit (for the outcomes)
     for k in range(m.nv):
         j = m.dof_jnt[k]
         if m.jnt_type[j] == FREE:
@@ -150,8 +150,9 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
             s0 = st.strain[i, k, 0]
             s1 = st.strain[i, k, 1]
             st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt, limp)
-            rate = wp.max(rate, wp.max(strain_rate(mu, k, s0, st.strain[i, k, 0], dt),
-                                       strain_rate(mu, k, s1, st.strain[i, k, 1], dt)))
+            if st.outcomes.shape[0] > 0:
+                rate = wp.max(rate, wp.max(strain_rate(mu, k, s0, st.strain[i, k, 0], dt),
+                                           strain_rate(mu, k, s1, st.strain[i, k, 1], dt)))
     # 5. forward dynamics and integration, unless the state runs away
     accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd)
     ok = int(1)

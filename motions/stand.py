@@ -30,11 +30,10 @@ from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 
-from .legs import REACH, centre_of_mass, leg_ik, segments
+from .legs import REACH, SIDE_SIGN, centre_of_mass, leg_ik, segments
 
 LEGS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"))
 MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
-LEG_LENGTH = 0.860627  # m: l1 + l2 of the humanoid at body scale 1
 LEAD = 0.04  # s: how far ahead of now each tick's key lies
 
 
@@ -60,7 +59,7 @@ class Stand(ElementaryMovement):
         var = np.arange(n) % ch.num_variants
         x = forward_kinematics(ch, q).astype(float)  # [n, nbody, 7]
         l1, l2, hip_y = segments(ch, var)
-        scale = (l1 + l2) / LEG_LENGTH
+        scale = ch.body_scale[var]
         feet = {s: ch.body_names.index(f"foot_{s}") for s in "lr"}
         mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT * scale[:, None]) for b in feet.values()], 0)
         e = centre_of_mass(ch, x, var)[:, :2] - mid[:, :2]
@@ -72,7 +71,7 @@ class Stand(ElementaryMovement):
         T = np.full((n, 1), LEAD)
         out = {"spine_flex": (T, np.zeros((n, 1))), "spine_bend": (T, np.zeros((n, 1)))}
         for s in "lr":
-            d = x[:, feet[s], :2] - (pelvis + (hip_y * (1.0 if s == "l" else -1.0))[:, None] * left)
+            d = x[:, feet[s], :2] - (pelvis + (SIDE_SIGN[s] * hip_y)[:, None] * left)
             angles = leg_ik((d * fwd).sum(1), (d * left).sum(1), -height, l1, l2, s)
             for j, a in zip(("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"), angles):
                 out[f"{j}_{s}"] = (T, a[:, None])

@@ -223,7 +223,7 @@ class Scheduler:
         keys = self._keys(node, np.zeros(n), MovementState(self.ch, q, qd, support, time, rows), params)
         self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
         if m.limp:
-            self.sim.relax(m.limp, rows)
+            self.sim.relax(m.limp, rows, q, time)
         env = dict(params, duration=np.asarray(m.duration(params), float))
         lv = leaf_values(self._leaves[b], self.ch, env, env["duration"], n)
         for j, leaf in enumerate(self._leaves[b]):  # elapsed intervals in whole steps

@@ -238,30 +238,35 @@ class Simulation:
             floats[:, c, 5 * S + 1] = now + times[:, -1]
             dofs.append(k)
             nseg.append(K)
+        self._write_segments(rows, dofs, nseg, floats)
+
+    def _write_segments(self, rows, dofs, nseg, floats):
+        """One set_keys_kernel launch: per row and DOF, nseg segments (-1: limp) from floats."""
         dev = self.device
         ints = np.concatenate([rows, dofs, nseg]).astype(np.int32)
-        wp.launch(set_keys_kernel, dim=(n, len(dofs)), device=dev, inputs=[
-            self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev), S])
+        wp.launch(set_keys_kernel, dim=(len(rows), len(dofs)), device=dev, inputs=[
+            self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev),
+            self.max_keys])
 
-    def relax(self, dofs, instances=None):
+    def relax(self, dofs, instances=None, q=None, now=None):
         """Switch the muscles of these DOFs (names or indices) off on the given instances (default
         all N): the DOFs go limp, their strains decay at the fall rate and only the passive
         elastic forces near the joint limits act, until keys are set for them again (set_keys,
-        or a movement that drives them)."""
+        or a movement that drives them). q [n, nq] and now [n] (s): those instances' state where
+        the caller has just read it (default: read here)."""
         rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
         ks = [self.ch.dof_index(d) for d in dofs]
         if any(self.ch.jnt_type[self.ch.dof_jnt[k]] == 0 for k in ks):
             raise ValueError("the free root's DOFs have no muscles to relax")
         if not len(rows) or not ks:
             return
-        q, _, _, now = self.rows_state(rows)
-        floats = np.zeros((len(rows), len(ks), 5 * self.max_keys + 2), np.float32)
-        floats[:, :, 5 * self.max_keys] = q[:, [self.ch.jnt_qposadr[self.ch.dof_jnt[k]] for k in ks]]
-        floats[:, :, 5 * self.max_keys + 1] = now[:, None]
-        ints = np.concatenate([rows, ks, np.full(len(ks), -1)]).astype(np.int32)
-        wp.launch(set_keys_kernel, dim=(len(rows), len(ks)), device=self.device, inputs=[
-            self._st, wp.array(ints, dtype=int, device=self.device),
-            wp.array(floats, dtype=float, device=self.device), self.max_keys])
+        if q is None or now is None:
+            q, _, _, now = self.rows_state(rows)
+        S = self.max_keys
+        floats = np.zeros((len(rows), len(ks), 5 * S + 2), np.float32)
+        floats[:, :, 5 * S] = q[:, [self.ch.jnt_qposadr[self.ch.dof_jnt[k]] for k in ks]]
+        floats[:, :, 5 * S + 1] = now[:, None]
+        self._write_segments(rows, ks, np.full(len(ks), -1), floats)
 
     def push(self, body: str | int, force, start, duration, instances=None):
         """Push a body (name or index) with force [3] or [n, 3] (N, world, at its CoM) from
