@@ -309,14 +309,16 @@ def forward(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2
     kinematics(m, d, i, q)
     com_velocity(m, d, i, qd)
     composite_inertia(m, d, i)
-    accelerations(m, d, i, q, qd, tau, with_tau, xfrc, with_xfrc, qdd)
+    accelerations(m, d, i, q, qd, tau, with_tau, xfrc, with_xfrc, qdd, tau, 0.0)
 
 
 @wp.func
 def accelerations(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
                   tau: wp.array2d(dtype=float), with_tau: int, xfrc: wp.array3d(dtype=float), with_xfrc: int,
-                  qdd: wp.array2d(dtype=float)):
-    """``forward`` after kinematics, com_velocity and composite_inertia of this q, qd."""
+                  qdd: wp.array2d(dtype=float), damp: wp.array2d(dtype=float), h: float):
+    """``forward`` after kinematics, com_velocity and composite_inertia of this q, qd. With
+    h > 0, tau's damping damp [N, nv] (-d tau / d qd) is made implicit over a step of h s:
+    (M + h diag(damp)) qdd = tau - c + ..., as MuJoCo's implicit damping; h = 0: plain M."""
     rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
     for k in range(m.nv):
         t = -d.vec[k, i]
@@ -324,6 +326,9 @@ def accelerations(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.
             t += tau[i, k]
         d.vec[k, i] = t
     mass_matrix(m, d, i)
+    if h > 0.0:
+        for k in range(m.nv):
+            d.M[m.dof_madr[k], i] = d.M[m.dof_madr[k], i] + h * damp[i, k]
     factor(m, d, i)
     solve(m, d, i)
     for k in range(m.nv):

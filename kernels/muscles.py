@@ -65,6 +65,22 @@ def force_velocity(mu: Muscles, k: int, v_short: float):
 
 
 @wp.func
+def force_velocity_slope(mu: Muscles, k: int, v_short: float):
+    """d VFC / d v_short (s/rad or s/m), <= 0: the slope of ``force_velocity``."""
+    x = v_short / mu.vmax[k]
+    g = float(0.0)
+    if x >= 1.0:
+        g = 0.0
+    elif x >= 0.0:
+        a = 1.0 + x / 0.25
+        g = -(1.0 + 1.0 / 0.25) / (a * a)
+    else:
+        a = 1.0 - 7.56 * x / 0.25
+        g = -0.5 * (1.0 + 7.56 / 0.25) / (a * a)
+    return g / mu.vmax[k]
+
+
+@wp.func
 def relax(mu: Muscles, v: int, k: int, p: float, muscle: int):
     """RelaxF of muscle 0 (>= 0, near the lower limit) or 1 (<= 0, near the upper limit).
 
@@ -90,11 +106,13 @@ def relax(mu: Muscles, v: int, k: int, p: float, muscle: int):
 
 @wp.func
 def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel: float,
-                strain: wp.array3d(dtype=float), dt: float, relaxed: int):
+                strain: wp.array3d(dtype=float), dt: float, relaxed: int, damp: wp.array2d(dtype=float)):
     """The real force of DOF k for needed force ``need``; updates strain[i, k, :] in place.
     The active muscle's target strain is what the needed force asks of it beyond the
     elastic forces; a relaxed pair (a limp DOF) targets 0: both strains decay at the fall
-    rate and only the elastic forces remain."""
+    rate and only the elastic forces remain. damp[i, k] gets the force's damping, -d force /
+    d vel >= 0 (N m s/rad or N s/m, from the force-velocity curve), for the step to integrate
+    implicitly."""
     active = int(0)
     sign = float(1.0)
     peak = mu.peak_pos[v, k]
@@ -104,7 +122,8 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
         peak = mu.peak_neg[v, k]
     passive = 1 - active
     relax_force = relax(mu, v, k, p, 0) + relax(mu, v, k, p, 1)
-    cap = peak * force_length(mu, k, p) * force_velocity(mu, k, sign * vel)
+    fl = peak * force_length(mu, k, p)
+    cap = fl * force_velocity(mu, k, sign * vel)
     target = float(0.0)
     if cap > 0.0 and relaxed == 0:
         target = wp.clamp(sign * (need - relax_force) / cap, 0.0, 1.0)
@@ -112,6 +131,7 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
     s = wp.clamp(target, s - mu.fall[k] * dt, s + mu.rise[k] * dt)
     strain[i, k, active] = wp.clamp(s, 0.0, 1.0)
     strain[i, k, passive] = wp.max(strain[i, k, passive] - mu.fall[k] * dt, 0.0)
+    damp[i, k] = -fl * strain[i, k, active] * force_velocity_slope(mu, k, sign * vel)
     return sign * cap * strain[i, k, active] + relax_force
 
 

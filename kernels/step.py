@@ -7,7 +7,8 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
 2. the external pushes of this time, added to the contact forces;
 3. hybrid inverse dynamics: joint accelerations qdd_cmd, free root unactuated -> needed forces;
 4. muscle pairs: real forces from the needed ones, strains updated;
-5. forward dynamics with the real forces and the external forces; semi-implicit Euler;
+5. forward dynamics with the real forces and the external forces, the muscles' force-velocity
+   damping made implicit ((M + dt D) qdd, D = -d tau / d qd); semi-implicit Euler;
 2'. kinematics, support points and contact forces of the new state (for conditions and the next step);
 6. re-interpolation: the next step's qdd_cmd from the actual p, p', the actual p'' filtered
    over 50 ms (see below) and the ideal at t + H;
@@ -29,6 +30,13 @@ up) and not those of single steps. Measured on the humanoid standing with the li
 from the filtered one (99 % and 93 % from the commanded p'' unfiltered); the 1-DOF arm of
 tests/test_simulation.py meets its keys within 0.0018 rad at 20 N m peak torque and misses
 them by 0.047 rad from the actual p'' (equal within 1e-4 rad at 50 N m and above).
+
+The muscles' force falls with their shortening speed (Hill's curve), a damping of up to
+peak x strain x 15.6 / vmax (N m s/rad) on the lengthening side. On a light distal segment
+(the foot about the ankle, about 0.005 kg m^2) that damping taken explicitly is unstable at dt = 1 ms:
+a loaded ankle chattered step to step, and the asymmetric curve rectified the chatter into
+torques several times the needed ones (tests/test_simulation.py, the loaded light link). Step 5
+therefore adds dt x damping to M's diagonal, as MuJoCo's implicit damping does.
 
 Instances are independent: a failed one (non-finite or runaway state: status 1; a failed
 condition: status 2) is frozen at its last state and flagged, and no other instance reads
@@ -59,6 +67,7 @@ class State:
     qdd_cmd: wp.array2d(dtype=float)  # [N, nv] acceleration commanded for the next step
     need: wp.array2d(dtype=float)  # [N, nv] forces inverse dynamics asked of the muscles
     tau: wp.array2d(dtype=float)  # [N, nv] forces the muscles applied
+    damp: wp.array2d(dtype=float)  # [N, nv] their damping -d tau / d qd (force-velocity), integrated implicitly
     strain: wp.array3d(dtype=float)  # [N, nv, 2] positive / negative muscle, in [0, 1]
     nstep: wp.array(dtype=int)  # [N] steps taken
     t: wp.array(dtype=float)  # [N] simulated time, s: nstep dt
@@ -142,6 +151,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
         j = m.dof_jnt[k]
         if m.jnt_type[j] == FREE:
             st.tau[i, k] = 0.0
+            st.damp[i, k] = 0.0
         else:
             p = st.q[i, m.jnt_qposadr[j]]
             limp = int(0)
@@ -149,12 +159,12 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
                 limp = 1
             s0 = st.strain[i, k, 0]
             s1 = st.strain[i, k, 1]
-            st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt, limp)
+            st.tau[i, k] = muscle_pair(mu, i, v, k, st.need[i, k], p, st.qd[i, k], st.strain, dt, limp, st.damp)
             if st.outcomes.shape[0] > 0:
                 rate = wp.max(rate, wp.max(strain_rate(mu, k, s0, st.strain[i, k, 0], dt),
                                            strain_rate(mu, k, s1, st.strain[i, k, 1], dt)))
     # 5. forward dynamics and integration, unless the state runs away
-    accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd)
+    accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd, st.damp, dt)
     ok = int(1)
     for k in range(m.nv):
         w = st.qd[i, k] + dt * st.qdd[i, k]

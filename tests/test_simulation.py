@@ -106,6 +106,31 @@ def test_muscle_curves(arm, device):
     assert c[3, 2] > 10 * c[1, 2] and c[5, 3] < c[4, 3] < c[2, 3] < 0  # stiffening past the limits
 
 
+LIGHT = """<mujoco><worldbody><body name="foot" pos="0 0 1"><joint name="ankle" axis="0 1 0" range="-150 150"/>
+  <geom type="capsule" fromto="0 0 0 0.12 0 0" size="0.02" mass="0.3"/></body></worldbody>
+  <actuator><motor joint="ankle" ctrlrange="-200 200"/></actuator></mujoco>"""
+
+
+def test_loaded_light_link_follows_the_need_without_chatter(tmp_path, device):
+    """A light link (a foot: 0.3 kg, 0.12 m, 200 N m muscles) keyed while a 1000 N push loads
+    it by about 60 N m. With the force-velocity damping taken explicitly, the acceleration
+    flipped sign at 18 % of the steps and the force missed the need by 32 % on average; taken
+    implicitly (kernels/step.py, step 5) at 1 % and 2 %."""
+    (tmp_path / "light.xml").write_text(LIGHT)
+    sim = wa.Simulation(wa.load_character(tmp_path / "light.xml"), 1, dt=1e-3, device=device)
+    sim.set_keys("ankle", [0.2, 0.4, 0.6], np.array([[0.8, -0.3, 0.5]]))
+    sim.push("foot", np.array([0.0, 0.0, -1000.0]), 0.05, 0.6)
+    qd, miss, need = [], [], []
+    for _ in range(800):
+        sim.step(1)
+        qd.append(sim.qd[0, 0])
+        miss.append(abs(sim.tau[0, 0] - sim.need[0, 0]))
+        need.append(abs(sim.need[0, 0]))
+    acc = np.diff(qd)
+    assert np.mean(np.sign(acc[1:]) != np.sign(acc[:-1])) < 0.05
+    assert np.mean(miss) < 0.05 * np.mean(need)
+
+
 def test_force_velocity_lowers_torque_at_speed(arm, device):
     """A muscle asked for its maximum while the arm already moves fast gives less than at rest."""
     ch = arm.with_variants(strength_scale=[0.1])

@@ -112,7 +112,7 @@ class Simulation:
         z = lambda shape, dt=float: wp.zeros(shape, dtype=dt, device=dev)  # noqa: E731
         st = State()
         st.q, st.qd, st.qdd, st.qdd_cmd = z((n, ch.nq)), z((n, nv)), z((n, nv)), z((n, nv))
-        st.need, st.tau, st.strain = z((n, nv)), z((n, nv)), z((n, nv, 2))
+        st.need, st.tau, st.damp, st.strain = z((n, nv)), z((n, nv)), z((n, nv)), z((n, nv, 2))
         st.nstep, st.t, st.status = z(n, int), z(n), z(n, int)
         nsp = max(len(ch.support_point_names), 1)
         st.support, st.anchor = z((n, nsp), int), z((n, nsp), wp.vec3)
