@@ -122,8 +122,8 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
         peak = mu.peak_neg[v, k]
     passive = 1 - active
     relax_force = relax(mu, v, k, p, 0) + relax(mu, v, k, p, 1)
-    fl = peak * force_length(mu, k, p)
-    cap = fl * force_velocity(mu, k, sign * vel)
+    strain_f = peak * force_length(mu, k, p)  # StrainF, N m or N
+    cap = strain_f * force_velocity(mu, k, sign * vel)
     target = float(0.0)
     if cap > 0.0 and relaxed == 0:
         target = wp.clamp(sign * (need - relax_force) / cap, 0.0, 1.0)
@@ -131,7 +131,7 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
     s = wp.clamp(target, s - mu.fall[k] * dt, s + mu.rise[k] * dt)
     strain[i, k, active] = wp.clamp(s, 0.0, 1.0)
     strain[i, k, passive] = wp.max(strain[i, k, passive] - mu.fall[k] * dt, 0.0)
-    damp[i, k] = -fl * strain[i, k, active] * force_velocity_slope(mu, k, sign * vel)
+    damp[i, k] = -strain_f * strain[i, k, active] * force_velocity_slope(mu, k, sign * vel)
     return sign * cap * strain[i, k, active] + relax_force
 
 

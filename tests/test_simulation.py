@@ -8,7 +8,7 @@ import pytest
 import warp as wp
 
 import warpanim as wa
-from warpanim.kernels.muscles import Muscles, force_length, force_velocity, relax
+from warpanim.kernels.muscles import Muscles, force_length, force_velocity, force_velocity_slope, relax
 from warpanim.muscles import make_muscles, muscle_table
 from warpanim.splines import clamped_cubic, evaluate
 
@@ -80,8 +80,9 @@ def _curves(ch, p, v, device):
         out[i, 1] = force_velocity(mu, 0, v[i])
         out[i, 2] = relax(mu, 0, 0, p[i], 0)
         out[i, 3] = relax(mu, 0, 0, p[i], 1)
+        out[i, 4] = force_velocity_slope(mu, 0, v[i])
 
-    out = wp.zeros((len(p), 4), dtype=float, device=device)
+    out = wp.zeros((len(p), 5), dtype=float, device=device)
     wp.launch(k, dim=len(p), inputs=[mu, wp.array(p.astype(np.float32), device=device),
                                       wp.array(v.astype(np.float32), device=device), out], device=device)
     return out.numpy()
@@ -98,6 +99,16 @@ def test_muscle_curves(arm, device):
                                             1.5 - 0.5 * (1 + x) / (1 - 7.56 * x / 0.25)))
     np.testing.assert_allclose(c[:, 1], hill, atol=1e-6)
     assert c[1, 1] < c[0, 1] == 1.0 and c[3, 1] == 0.0 and 1.0 < c[5, 1] < c[6, 1] < 1.52
+    # the slope (the muscles' damping, made implicit in the step) against Hill's curve, float64
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dx = 1e-6
+        fd = lambda x: np.where(x >= 1, 0, np.where(x >= 0, (1 - x) / (1 + x / 0.25),  # noqa: E731
+                                                    1.5 - 0.5 * (1 + x) / (1 - 7.56 * x / 0.25)))
+        side = np.where(x >= 0, 1.0, -1.0)  # one-sided at the kink x = 0, from its own branch
+        slope = (fd(x + side * dx) - fd(x)) / (side * dx) / vmax
+    keep = x < 1
+    np.testing.assert_allclose(c[keep, 4], slope[keep], rtol=1e-4, atol=1e-7)
+    assert np.all(c[:, 4] <= 0) and c[3, 4] == 0.0 and c[0, 4] == pytest.approx(-5.0 / vmax)
     p = np.array([0.0, lo, hi, lo - 0.2, hi + 0.2, hi + 0.4])
     c = _curves(arm, p, np.zeros(len(p)), device)
     assert c[0, 0] == pytest.approx(1.0) and c[1, 0] == pytest.approx(0.5) and c[2, 0] == pytest.approx(0.5)
