@@ -34,6 +34,7 @@ import mujoco
 import numpy as np
 
 import warpanim as wa
+from warpanim.motions.legs import segments
 from warpanim.muscles import muscle_table
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
@@ -45,22 +46,22 @@ K = 0.25  # Hill's constant of kernels/muscles.py
 
 
 def leg_about_hip(ch, knee):
-    """(inertia kg m^2, gravity torque at hip angles grid [rad] -> N m) of the left leg about its hip."""
+    """(inertia kg m^2, hip angles [rad], gravity torque at them [N m]) of the left leg about its
+    hip, the knee at ``knee`` rad (the inertia about the hip axis does not depend on its angle)."""
     m = mujoco.MjModel.from_xml_path(ch.source)
     d = mujoco.MjData(m)
     hip, kn = m.joint("hip_flex_l"), m.joint("knee_flex_l")
     grid = np.linspace(-1.2, 1.2, 49)
-    inertia, bias = [], []
+    bias = []
     for th in grid:
         d.qpos[:] = m.qpos0
         d.qpos[hip.qposadr[0]], d.qpos[kn.qposadr[0]] = th, knee
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
-        M = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, M)
-        inertia.append(M[hip.dofadr[0], hip.dofadr[0]])
         bias.append(d.qfrc_bias[hip.dofadr[0]])  # the torque that holds the leg against gravity
-    return float(np.mean(inertia)), grid, np.array(bias)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    return float(M[hip.dofadr[0], hip.dofadr[0]]), grid, np.array(bias)
 
 
 def most_torque(mu, k, th, om, flex):
@@ -102,7 +103,8 @@ def main(argv=None):
     ch = wa.load_character("humanoid")
     mu, k = muscle_table(ch), ch.dof_index("hip_flex_l")
     inertia, grid, bias = leg_about_hip(ch, KNEE)
-    L = 0.860627 * s  # hip to ankle, m (motions/legs.py segments at scale 1)
+    l1, l2, _ = segments(ch.with_variants(body_scale=s), np.arange(n))
+    L = l1 + l2  # hip to ankle, m
     a = np.arcsin(np.clip(S / (2 * L), 0.0, 0.99))
     om0 = -(S / T) * np.cos(a) / L
     t_max = np.full(n, 2.0)

@@ -51,33 +51,32 @@ def force_length(mu: Muscles, k: int, p: float):
     return wp.max(mu.floor[k], 1.0 - 0.5 * x * x)
 
 
+HILL_K = wp.constant(0.25)  # Hill's curvature constant
+ECC = wp.constant(7.56)  # the lengthening branch's steepness (Hill / FitzHugh)
+
+
 @wp.func
-def force_velocity(mu: Muscles, k: int, v_short: float):
+def force_velocity_and_slope(mu: Muscles, k: int, v_short: float):
+    """(VFC, d VFC / d v_short in s/rad or s/m, <= 0) at shortening velocity v_short."""
     x = v_short / mu.vmax[k]
     f = float(0.0)
+    g = float(0.0)
     if x >= 1.0:
         f = 0.0
     elif x >= 0.0:
-        f = (1.0 - x) / (1.0 + x / 0.25)
+        a = 1.0 + x / HILL_K
+        f = (1.0 - x) / a
+        g = -(1.0 + 1.0 / HILL_K) / (a * a)
     else:
-        f = 1.5 - 0.5 * (1.0 + x) / (1.0 - 7.56 * x / 0.25)
-    return f
+        a = 1.0 - ECC * x / HILL_K
+        f = 1.5 - 0.5 * (1.0 + x) / a
+        g = -0.5 * (1.0 + ECC / HILL_K) / (a * a)
+    return wp.vec2(f, g / mu.vmax[k])
 
 
 @wp.func
-def force_velocity_slope(mu: Muscles, k: int, v_short: float):
-    """d VFC / d v_short (s/rad or s/m), <= 0: the slope of ``force_velocity``."""
-    x = v_short / mu.vmax[k]
-    g = float(0.0)
-    if x >= 1.0:
-        g = 0.0
-    elif x >= 0.0:
-        a = 1.0 + x / 0.25
-        g = -(1.0 + 1.0 / 0.25) / (a * a)
-    else:
-        a = 1.0 - 7.56 * x / 0.25
-        g = -0.5 * (1.0 + 7.56 / 0.25) / (a * a)
-    return g / mu.vmax[k]
+def force_velocity(mu: Muscles, k: int, v_short: float):
+    return force_velocity_and_slope(mu, k, v_short)[0]
 
 
 @wp.func
@@ -123,7 +122,8 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
     passive = 1 - active
     relax_force = relax(mu, v, k, p, 0) + relax(mu, v, k, p, 1)
     strain_f = peak * force_length(mu, k, p)  # StrainF, N m or N
-    cap = strain_f * force_velocity(mu, k, sign * vel)
+    fv = force_velocity_and_slope(mu, k, sign * vel)
+    cap = strain_f * fv[0]
     target = float(0.0)
     if cap > 0.0 and relaxed == 0:
         target = wp.clamp(sign * (need - relax_force) / cap, 0.0, 1.0)
@@ -131,7 +131,7 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
     s = wp.clamp(target, s - mu.fall[k] * dt, s + mu.rise[k] * dt)
     strain[i, k, active] = wp.clamp(s, 0.0, 1.0)
     strain[i, k, passive] = wp.max(strain[i, k, passive] - mu.fall[k] * dt, 0.0)
-    damp[i, k] = -strain_f * strain[i, k, active] * force_velocity_slope(mu, k, sign * vel)
+    damp[i, k] = -strain_f * strain[i, k, active] * fv[1]
     return sign * cap * strain[i, k, active] + relax_force
 
 

@@ -15,9 +15,9 @@ strategy it replaces (legs and spine held at the standing pose, the ankles keyed
 body by -(kp e + kd v) / h), 128 humanoids, every joint perturbed by N(0, sigma) and set down on
 the ground, CPU, upright after 6 s: 99.2 % against 94.5 % at sigma 0.02 rad, 89.1 % against
 64.1 % at 0.05 rad (100 % and 89.8 % since the step integrates the muscles' force-velocity
-damping implicitly, kernels/step.py). Tried there and not kept: the pelvis lower (the ankles 0.98 and 0.99 of the
-reach below the hips: 86 % and 95 % at 0.02 rad), kp 0.25 and 1, kd 0.05 and 0.2 (no better than
-0.5 and 0.1), the CoM velocity from the kinematics instead of the root's (no better), the feet
+damping implicitly, kernels/step.py). Tried there and not kept: the pelvis lower (the ankles
+0.98 and 0.99 of the reach below the hips: 86 % and 95 % at 0.02 rad), kp 0.25 and 1, kd 0.05
+and 0.2 (no better than 0.5 and 0.1), the CoM velocity from the kinematics instead of the root's (no better), the feet
 kept level for the pelvis' actual tilt (unstable: a flat foot's ankle then tilts the body on).
 """
 
