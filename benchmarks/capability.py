@@ -85,10 +85,13 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
         if not feedback or name not in stand.dofs:
             sim.set_keys(name, [0.5], np.full((n, 1), rest[ch.jnt_qposadr[ch.dof_jnt[k]]]))
     sched = wa.Scheduler(sim, stand, params={"time": float(seconds)}, tick=0.01) if feedback else None
-    share = []
+    share, t0 = [], time.perf_counter()
     for s in range(int(seconds)):
         sched.run(duration=1.0) if sched else sim.step(int(round(1.0 / sim.dt)))
         share.append(float(upright(sim).mean()))
+        if (s + 1) % 10 == 0:
+            print(f"  stance sigma {sigma:g} ({'stand' if feedback else 'keys'}): {s + 1} s simulated, "
+                  f"{time.perf_counter() - t0:.0f} s wall, {100 * share[-1]:.1f} % upright", flush=True)
     if comp is not None:
         comp.see(sim)
     return np.array(share)

@@ -25,6 +25,8 @@ are [instance, ...] as in the public API.
 import numpy as np
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 from .spatial import force_cross, inertia_mul, motion_cross, solve_spd6
 
 FREE = wp.constant(0)

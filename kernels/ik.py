@@ -15,6 +15,8 @@ below 10 tol (rad), or after ``iterations``.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 from .dynamics import FREE, Data, Model, kinematics
 
 

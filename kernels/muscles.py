@@ -25,6 +25,8 @@ character's joints would have no limits there. Away from the limits it is zero.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 
 @wp.struct
 class Muscles:

@@ -7,6 +7,8 @@ One row of ``outcomes`` [N, NOUT] per instance; its columns (float32, SI):
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 from .dynamics import FREE, Data, Model
 
 COM_Z_MIN = wp.constant(0)  # m, lowest centre-of-mass height

@@ -9,6 +9,8 @@ tree origin, see dynamics.py). A rigid body's spatial inertia about that point i
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 
 @wp.func
 def motion_cross(v: wp.spatial_vector, m: wp.spatial_vector):

@@ -12,6 +12,8 @@ the acceleration commanded for the next step.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 
 @wp.func
 def spline_eval(seg_t: wp.array3d(dtype=float), seg_c: wp.array3d(dtype=wp.vec4), seg_n: wp.array2d(dtype=int),

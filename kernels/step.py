@@ -45,6 +45,8 @@ anything of it.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
 from .conditions import Programs, Slots, check_conditions
 from .contact import Contact, contact_forces
 from .dynamics import FREE, Data, Model, accelerations, com_velocity, hybrid, kinematics
