@@ -230,3 +230,50 @@ def test_set_down_puts_the_lowest_geom_point_at_the_asked_depth(humanoid, rng, d
             elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
                 low = min(low, c[2] - size[0])
         assert low == pytest.approx(-5e-4, abs=2e-5)
+
+
+def _poses(humanoid, rng, n):
+    """Perturbed humanoid poses with random root orientations and heights."""
+    q = np.repeat(humanoid.rest_pose(), n, 0)
+    q[:, 7:] += rng.normal(0.0, 0.2, (n, humanoid.nq - 7))
+    quat = rng.normal(0.0, 1.0, (n, 4))
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    q[:, :3] += rng.uniform(-0.5, 0.5, (n, 3))
+    return q
+
+
+def test_zmp_at_rest_is_the_centre_of_mass_projection(humanoid, rng, device):
+    """qd = qdd = 0: the ZMP is where MuJoCo (float64) puts the centre of mass, whatever the pose."""
+    q = _poses(humanoid, rng, 8)
+    zero = np.zeros((8, humanoid.nv))
+    p = wa.dynamics.zmp(humanoid, q, zero, zero, ground_z=0.1, device=device)
+    m, d = humanoid.mj_model, mujoco.MjData(humanoid.mj_model)
+    for qi, pi in zip(q, p):
+        d.qpos[:] = qi
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(pi, d.subtree_com[1, :2], atol=2e-5)
+
+
+def test_zmp_of_a_rigid_translation_is_the_pendulum_formula(humanoid, rng, device):
+    """The whole body translating (root linear velocity and acceleration, nothing rotating): no
+    angular momentum changes, so the ZMP is c - (c_z - ground_z) a_xy / (a_z + g) exactly."""
+    n = 8
+    q = _poses(humanoid, rng, n)
+    qd, qdd = np.zeros((n, humanoid.nv)), np.zeros((n, humanoid.nv))
+    qd[:, :3] = rng.normal(0.0, 1.0, (n, 3))
+    a = rng.uniform(-3.0, 3.0, (n, 3))
+    qdd[:, :3] = a
+    p = wa.dynamics.zmp(humanoid, q, qd, qdd, ground_z=-0.05, device=device)
+    m, d = humanoid.mj_model, mujoco.MjData(humanoid.mj_model)
+    for qi, ai, pi in zip(q, a, p):
+        d.qpos[:] = qi
+        mujoco.mj_forward(m, d)
+        c = d.subtree_com[1]
+        want = c[:2] - (c[2] + 0.05) * ai[:2] / (ai[2] + 9.81)
+        np.testing.assert_allclose(pi, want, atol=1e-4)
+
+
+def test_zmp_needs_a_free_root(write_mjcf):
+    ch = wa.load_character(write_mjcf(HANDWRITTEN["ball_arm"]))
+    with pytest.raises(ValueError, match="no free root"):
+        wa.dynamics.zmp(ch, ch.rest_pose(), np.zeros((1, ch.nv)), np.zeros((1, ch.nv)))

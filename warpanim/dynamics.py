@@ -17,6 +17,7 @@ import warp as wp
 
 from ._warp import resolve_device
 from .character import Character
+from .rotations import qrot
 from .kernels import dynamics as K
 
 
@@ -72,6 +73,27 @@ def inverse_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> np.nd
     return tau.numpy()
 
 
+def zmp(ch: Character, q, qd, qdd, ground_z: float = 0.0, device=None) -> np.ndarray:
+    """Zero-moment point [N, 2] (m, world xy) of the motion q, qd, qdd of a free-root character
+    on the plane z = ``ground_z``: the point about which the ground reaction that the motion
+    needs (the free root's rows of inverse dynamics, nothing else acting) has no horizontal
+    moment. At rest it is the centre of mass' projection. A motion can be carried by the ground
+    only where this point lies in the support polygon (Vukobratovic); a walker's plan that keeps
+    it there for a point-mass model may not for the full body, whose legs swing (docs/motions.md).
+    """
+    free = [j for j, t in enumerate(ch.jnt_type) if t == 0]
+    if not free:
+        raise ValueError(f"character '{ch.name}' has no free root: the ground carries nothing")
+    tau = inverse_dynamics(ch, q, qd, qdd, device=device).astype(float)
+    a, qa = ch.jnt_dofadr[free[0]], ch.jnt_qposadr[free[0]]
+    q = np.asarray(q, float).reshape(-1, ch.nq)
+    F, T = tau[:, a:a + 3], qrot(q[:, qa + 3:qa + 7], tau[:, a + 3:a + 6])  # at the root, world axes
+    r = q[:, qa:qa + 3] - np.array([0.0, 0.0, ground_z])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.stack([r[:, 0] - (T[:, 1] + r[:, 2] * F[:, 0]) / F[:, 2],
+                         r[:, 1] + (T[:, 0] - r[:, 2] * F[:, 1]) / F[:, 2]], 1)
+
+
 def mass_matrix(ch: Character, q, device=None) -> np.ndarray:
     """Joint-space inertia M [N, nv, nv] including armature (MuJoCo's mj_fullM)."""
     b = _Batch(ch, q, device)
@@ -114,7 +136,6 @@ def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device
     """q [N, nq] with each instance moved vertically (its free root's z) so that its lowest
     support point is ``depth`` m below the plane z = ``ground_z``: a pose set down on the ground
     (standing, a few tenths of a mm deep: 5e-4 for the humanoid), not floating, not inside it."""
-    from .rotations import qrot
     _batch("q", q, ch.nq)
     q = np.array(q, float).reshape(-1, ch.nq)
     free = [j for j, t in enumerate(ch.jnt_type) if t == 0]
