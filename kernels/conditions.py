@@ -14,10 +14,10 @@ scheduler gives it its next movement.
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .dynamics import Model
 from .splines import spline_eval
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 OP_TRUE = wp.constant(0)
 OP_SUPPORT = wp.constant(1)

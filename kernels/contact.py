@@ -13,9 +13,9 @@ world frame) for the dynamics; ``support`` [N, nsp] records which points touch.
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .dynamics import Data, Model
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 
 @wp.struct

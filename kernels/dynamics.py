@@ -25,9 +25,9 @@ are [instance, ...] as in the public API.
 import numpy as np
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .spatial import force_cross, inertia_mul, motion_cross, solve_spd6
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 FREE = wp.constant(0)
 SLIDE = wp.constant(2)

@@ -15,9 +15,9 @@ below 10 tol (rad), or after ``iterations``.
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .dynamics import FREE, Data, Model, kinematics
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 
 @wp.func

@@ -6,9 +6,9 @@ angular velocity over dt (the exponential map, as MuJoCo's mj_integratePos) and 
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .dynamics import FREE, Data, Model, forward
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 
 @wp.func

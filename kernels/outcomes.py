@@ -7,9 +7,9 @@ One row of ``outcomes`` [N, NOUT] per instance; its columns (float32, SI):
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .dynamics import FREE, Data, Model
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 COM_Z_MIN = wp.constant(0)  # m, lowest centre-of-mass height
 COM_Z_MAX = wp.constant(1)  # m, highest

@@ -45,8 +45,6 @@ anything of it.
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
-
 from .conditions import Programs, Slots, check_conditions
 from .contact import Contact, contact_forces
 from .dynamics import FREE, Data, Model, accelerations, com_velocity, hybrid, kinematics
@@ -54,6 +52,8 @@ from .integrate import integrate
 from .muscles import Muscles, muscle_pair, strain_rate
 from .outcomes import outcomes_com, outcomes_muscles, outcomes_start
 from .splines import reinterp_acc, spline_eval
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 RUNAWAY_SPEED = wp.constant(200.0)  # rad/s or m/s: no character moves a DOF this fast unless it blew up
 ACC_TAU = wp.constant(0.05)  # s: the re-fit's p'' follows the actual one with this time constant
