@@ -35,12 +35,10 @@ import numpy as np
 
 import warpanim as wa
 from warpanim.dynamics import forward_kinematics, set_down, zmp
+from warpanim.motions.legs import SIDE_SIGN, centre_of_mass, leg_ik, segments
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-sys.path.insert(0, str(pathlib.Path(__file__).parents[1]))
 from report import report  # noqa: E402
-
-from motions.legs import REACH, SIDE_SIGN, centre_of_mass, leg_ik, segments  # noqa: E402
 
 DT = 0.005  # s, the plan's grid
 G = 9.81
