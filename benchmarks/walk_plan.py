@@ -19,7 +19,10 @@ Measured, in the single supports:
 * the peer, MuJoCo (float64, its own contacts): the poses played open loop through stiff position
   servos (kp 3000 N m/rad, kv 60 N m s/rad, implicit integration), at the contacts' default
   damping ratio 1 and at 0.3 and 0.1, the latter close to warpanim's penalty contact (about 0.1
-  vertically under the humanoid's weight); the steps taken before the pelvis drops below 0.75 m.
+  vertically under the humanoid's weight); the steps begun before the pelvis drops below 0.75 m
+  (or the plan ends), and how far the root got of the plan's advance by then;
+* warpanim's own simulation (its muscles and penalty contact) playing the same poses open loop,
+  each joint keyed every 10 ms to the pose 40 ms ahead: the same two numbers.
 Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
@@ -99,6 +102,12 @@ class Plan:
         k = np.floor((self.t - self.t0) / self.T).astype(int)
         k = np.where(self.t < self.t0, -1, np.minimum(k, self.N))
         return k, self.t - self.t0 - k * self.T
+
+    def progress(self, i, advance):
+        """'steps (m)': the steps begun by grid time i, and how far the root got (m) of the plan's
+        advance by then."""
+        k, _ = self.phase()
+        return f"{int(np.clip(k[i], 0, self.N))} ({advance:.2f} of {self.com[i, 0] - self.com[0, 0]:.2f} m)"
 
     def single_support(self):
         k, tau = self.phase()
@@ -185,14 +194,42 @@ def play_in_mujoco(ch, plan, q, dampratio):
     d = mujoco.MjData(m)
     d.qpos[:] = q[0]
     cols = [m.jnt_qposadr[m.actuator_trnid[i, 0]] for i in range(m.nu)]
-    k_step, _ = plan.phase()
-    while d.time < plan.t[-1]:
+    i = 0
+    while d.time < plan.t[-1] and d.qpos[2] >= UPRIGHT_Z:
         i = min(int(d.time / DT), len(q) - 1)
         d.ctrl[:] = q[i, cols]
         mujoco.mj_step(m, d)
-        if d.qpos[2] < UPRIGHT_Z:
-            return int(np.clip(k_step[i], 0, plan.N))
-    return plan.N
+    return plan.progress(i, d.qpos[0] - q[0, 0])
+
+
+def play_in_warpanim(ch, plan, q):
+    """Steps taken by warpanim's simulation (its muscles, its contact) playing the poses open loop:
+    at every tick of 10 ms each joint is keyed to the pose 40 ms ahead."""
+    from warpanim.conditions import Elapsed
+    from warpanim.movement import ElementaryMovement
+    from warpanim.params import Param
+    joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
+    cols = {name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints}
+    lead = 0.04
+
+    class Replay(ElementaryMovement):
+        name, dofs, feedback = "replay", tuple(joints), True
+        params = (Param("speed", "float", (1.0, 1.0), 1.0, "", "unused"),)
+        final = Elapsed(at_least=1.0, relative=True)
+
+        def duration(self, params):
+            return np.full(len(params["speed"]), plan.t[-1])
+
+        def keys(self, t, state, params):
+            i = np.clip(np.round((t + lead) / DT).astype(int), 0, len(q) - 1)
+            return {name: (np.full((len(t), 1), lead), q[i, c][:, None]) for name, c in cols.items()}
+
+    sim = wa.Simulation(ch, 1, device="cpu")
+    sim.set_state(q[:1], np.zeros((1, ch.nv)))
+    sched = wa.Scheduler(sim, Replay(), params={"speed": np.ones(1)}, tick=0.01)
+    while sim.time < plan.t[-1] - 0.05 and sim.q[0, 2] >= UPRIGHT_Z and sim.status[0] == 0:
+        sched.run(duration=0.05)
+    return plan.progress(min(int(sim.time / DT), len(q) - 1), sim.q[0, 0] - q[0, 0])
 
 
 def main(argv=None):
@@ -214,15 +251,16 @@ def main(argv=None):
         label = "as planned" if iteration == 0 else f"corrected x {iteration}"
         rows.append((label, *np.percentile(err, [50, 90]), np.mean(err < 0.02)))
         if iteration in (0, 3):
-            played[label] = [play_in_mujoco(ch, plan, q, r) for r in (1.0, 0.3, 0.1)]
+            played[label] = [play_in_mujoco(ch, plan, q, r) for r in (1.0, 0.3, 0.1)] + [play_in_warpanim(ch, plan, q)]
         if iteration < 3:
             plan.correct(plan.zmp_error(q))
     lines = ["| CoM plan | full-body ZMP off the plan in single support: median / 90th percentile (cm) | "
-             "within 2 cm | MuJoCo open loop: steps of " + str(args.steps) + " at contact damping ratio 1 / 0.3 / 0.1 |",
-             "|---|---|---|---|"]
+             "within 2 cm | MuJoCo open loop, steps (root advance of the plan's) at contact damping ratio 1 / 0.3 / 0.1 "
+             "| warpanim open loop |", "|---|---|---|---|---|"]
     for label, p50, p90, near in rows:
-        steps = " / ".join(str(s) for s in played[label]) if label in played else ""
-        lines.append(f"| {label} | {100 * p50:.1f} / {100 * p90:.1f} | {100 * near:.0f} % | {steps} |")
+        mj = " / ".join(str(s) for s in played[label][:3]) if label in played else ""
+        own = str(played[label][3]) if label in played else ""
+        lines.append(f"| {label} | {100 * p50:.1f} / {100 * p90:.1f} | {100 * near:.0f} % | {mj} | {own} |")
     lines += ["", f"Wall time: {time.perf_counter() - t_wall:.0f} s."]
     report("walk plan", "CPU (numpy, MuJoCo)", "walk_plan.py", argv,
            f"A point-mass walking plan for the built-in humanoid (stride {args.stride:g} m per two steps, "
