@@ -264,7 +264,7 @@ def main(argv=None):
     lines += ["", f"Wall time: {time.perf_counter() - t_wall:.0f} s."]
     report("walk plan", "CPU (numpy, MuJoCo)", "walk_plan.py", argv,
            f"A point-mass walking plan for the built-in humanoid (stride {args.stride:g} m per two steps, "
-           f"{args.step:g} s per step, {args.steps} steps), its full-body ZMP and its open-loop playback in MuJoCo "
+           f"{args.step:g} s per step, {args.steps} steps), its full-body ZMP and its open-loop playback in MuJoCo and in warpanim "
            "(docstring).", lines, not args.no_results)
 
 
