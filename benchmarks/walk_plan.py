@@ -38,17 +38,16 @@ import numpy as np
 
 import warpanim as wa
 from warpanim.dynamics import forward_kinematics, set_down, zmp
-from warpanim.motions.legs import SIDE_SIGN, centre_of_mass, leg_ik, segments
+from warpanim.motions.legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from capability import UPRIGHT_Z  # noqa: E402
 from report import report  # noqa: E402
 
 DT = 0.005  # s, the plan's grid
 G = 9.81
 SETTLE, SHIFT, DS, LIFT = 1.0, 0.6, 0.25, 0.05  # s, s, share of a step, m
 MID, TOE = 0.05, np.array([0.209, 0.068])  # m: the sole's middle ahead of the ankle; its front edge
-LEGS = ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv")
-UPRIGHT_Z = 0.75
 
 
 def smooth(u):
@@ -136,7 +135,7 @@ class Plan:
                 ank, beta = heel_off(ank, hip, 0.99 * (self.l1 + self.l2), ~sw & (k >= 0))
                 d = ank - hip
                 angles = leg_ik(d[:, 0], d[:, 1], d[:, 2], np.full(n, self.l1), np.full(n, self.l2), s)
-                for name, a in zip(LEGS, angles):
+                for name, a in zip(JOINTS, angles):
                     q[:, self.adr(f"{name}_{s}")] = a
                 q[:, self.adr(f"ankle_flex_{s}")] -= beta
             q[:, :2], q[:, 2], q[:, 3:7] = pelvis, hip_z, [1.0, 0.0, 0.0, 0.0]
@@ -207,18 +206,16 @@ def play_in_warpanim(ch, plan, q):
     at every tick of 10 ms each joint is keyed to the pose 40 ms ahead."""
     from warpanim.conditions import Elapsed
     from warpanim.movement import ElementaryMovement
-    from warpanim.params import Param
     joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
     cols = {name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints}
     lead = 0.04
 
     class Replay(ElementaryMovement):
         name, dofs, feedback = "replay", tuple(joints), True
-        params = (Param("speed", "float", (1.0, 1.0), 1.0, "", "unused"),)
         final = Elapsed(at_least=1.0, relative=True)
 
         def duration(self, params):
-            return np.full(len(params["speed"]), plan.t[-1])
+            return np.array([plan.t[-1]])
 
         def keys(self, t, state, params):
             i = np.clip(np.round((t + lead) / DT).astype(int), 0, len(q) - 1)
@@ -226,7 +223,7 @@ def play_in_warpanim(ch, plan, q):
 
     sim = wa.Simulation(ch, 1, device="cpu")
     sim.set_state(q[:1], np.zeros((1, ch.nv)))
-    sched = wa.Scheduler(sim, Replay(), params={"speed": np.ones(1)}, tick=0.01)
+    sched = wa.Scheduler(sim, Replay(), tick=0.01)
     while sim.time < plan.t[-1] - 0.05 and sim.q[0, 2] >= UPRIGHT_Z and sim.status[0] == 0:
         sched.run(duration=0.05)
     return plan.progress(min(int(sim.time / DT), len(q) - 1), sim.q[0, 0] - q[0, 0])

@@ -77,11 +77,6 @@ def force_velocity_and_slope(mu: Muscles, k: int, v_short: float):
 
 
 @wp.func
-def force_velocity(mu: Muscles, k: int, v_short: float):
-    return force_velocity_and_slope(mu, k, v_short)[0]
-
-
-@wp.func
 def relax(mu: Muscles, v: int, k: int, p: float, muscle: int):
     """RelaxF of muscle 0 (>= 0, near the lower limit) or 1 (<= 0, near the upper limit).
 

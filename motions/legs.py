@@ -14,6 +14,7 @@ import numpy as np
 from warpanim.rotations import qrot
 
 SIDE_SIGN = {"l": 1.0, "r": -1.0}  # +Y is the left side
+JOINTS = ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv")  # of each leg, as leg_ik returns their angles
 REACH = 0.999  # of l1 + l2: the farthest an ankle is put from its hip (a straight knee is singular)
 
 

@@ -31,9 +31,9 @@ from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 
-from .legs import REACH, SIDE_SIGN, centre_of_mass, leg_ik, segments
+from .legs import JOINTS, REACH, SIDE_SIGN, centre_of_mass, leg_ik, segments
 
-LEGS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"))
+LEGS = tuple(f"{j}_{s}" for s in "lr" for j in JOINTS)
 MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
 LEAD = 0.04  # s: how far ahead of now each tick's key lies
 
@@ -74,6 +74,6 @@ class Stand(ElementaryMovement):
         for s in "lr":
             d = x[:, feet[s], :2] - (pelvis + (SIDE_SIGN[s] * hip_y)[:, None] * left)
             angles = leg_ik((d * fwd).sum(1), (d * left).sum(1), -height, l1, l2, s)
-            for j, a in zip(("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"), angles):
+            for j, a in zip(JOINTS, angles):
                 out[f"{j}_{s}"] = (T, a[:, None])
         return out

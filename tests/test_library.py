@@ -186,7 +186,7 @@ def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
     mj_kinematics puts the ankle at the target from the hip and the foot level (both to 1e-9);
     beyond the reach the ankle goes REACH along the same direction."""
     import mujoco
-    from warpanim.motions.legs import REACH, leg_ik, segments
+    from warpanim.motions.legs import JOINTS, REACH, leg_ik, segments
     m = ch.mj_model
     d = mujoco.MjData(m)
     l1, l2, hip_y = segments(ch, np.zeros(1, int))
@@ -197,7 +197,7 @@ def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
             t = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.15, 0.15), -rng.uniform(0.55, 0.9)])
             angles = leg_ik(*t[:, None], l1, l2, side)
             d.qpos[:] = m.qpos0
-            for j, a in zip(("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"), angles):
+            for j, a in zip(JOINTS, angles):
                 d.qpos[adr(f"{j}_{side}")] = a[0]
             mujoco.mj_kinematics(m, d)
             hip = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"thigh_{side}")]

@@ -8,7 +8,7 @@ import pytest
 import warp as wp
 
 import warpanim as wa
-from warpanim.kernels.muscles import Muscles, force_length, force_velocity, force_velocity_and_slope, relax
+from warpanim.kernels.muscles import Muscles, force_length, force_velocity_and_slope, relax
 from warpanim.muscles import make_muscles, muscle_table
 from warpanim.splines import clamped_cubic, evaluate
 
@@ -77,7 +77,7 @@ def _curves(ch, p, v, device):
           out: wp.array2d(dtype=float)):
         i = wp.tid()
         out[i, 0] = force_length(mu, 0, p[i])
-        out[i, 1] = force_velocity(mu, 0, v[i])
+        out[i, 1] = force_velocity_and_slope(mu, 0, v[i])[0]
         out[i, 2] = relax(mu, 0, 0, p[i], 0)
         out[i, 3] = relax(mu, 0, 0, p[i], 1)
         out[i, 4] = force_velocity_and_slope(mu, 0, v[i])[1]

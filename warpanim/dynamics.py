@@ -73,6 +73,11 @@ def inverse_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> np.nd
     return tau.numpy()
 
 
+def _free_joint(ch: Character):
+    """Index of the character's first free joint, or None."""
+    return next((j for j, t in enumerate(ch.jnt_type) if t == 0), None)
+
+
 def zmp(ch: Character, q, qd, qdd, ground_z: float = 0.0, device=None) -> np.ndarray:
     """Zero-moment point [N, 2] (m, world xy) of the motion q, qd, qdd of a free-root character
     on the plane z = ``ground_z``: the point about which the ground reaction that the motion
@@ -81,11 +86,11 @@ def zmp(ch: Character, q, qd, qdd, ground_z: float = 0.0, device=None) -> np.nda
     only where this point lies in the support polygon (Vukobratovic); a walker's plan that keeps
     it there for a point-mass model may not for the full body, whose legs swing (docs/motions.md).
     """
-    free = [j for j, t in enumerate(ch.jnt_type) if t == 0]
-    if not free:
+    free = _free_joint(ch)
+    if free is None:
         raise ValueError(f"character '{ch.name}' has no free root: the ground carries nothing")
     tau = inverse_dynamics(ch, q, qd, qdd, device=device).astype(float)
-    a, qa = ch.jnt_dofadr[free[0]], ch.jnt_qposadr[free[0]]
+    a, qa = ch.jnt_dofadr[free], ch.jnt_qposadr[free]
     q = np.asarray(q, float).reshape(-1, ch.nq)
     F, T = tau[:, a:a + 3], qrot(q[:, qa + 3:qa + 7], tau[:, a + 3:a + 6])  # at the root, world axes
     r = q[:, qa:qa + 3] - np.array([0.0, 0.0, ground_z])
@@ -138,13 +143,13 @@ def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device
     (standing, a few tenths of a mm deep: 5e-4 for the humanoid), not floating, not inside it."""
     _batch("q", q, ch.nq)
     q = np.array(q, float).reshape(-1, ch.nq)
-    free = [j for j, t in enumerate(ch.jnt_type) if t == 0]
-    if not free or not len(ch.support_point_names):
+    free = _free_joint(ch)
+    if free is None or not len(ch.support_point_names):
         raise ValueError(f"character '{ch.name}' needs a free root and support points to be set down")
     var = np.arange(len(q)) % ch.num_variants
     x = forward_kinematics(ch, q, device).astype(float)
     b = ch.support_body - 1
     p = x[:, b, :3] + qrot(x[:, b, 3:], ch.support_pos[var])
     low = (p[..., 2] - ch.support_radius[var]).min(1)
-    q[:, ch.jnt_qposadr[free[0]] + 2] -= low - ground_z + depth
+    q[:, ch.jnt_qposadr[free] + 2] -= low - ground_z + depth
     return q
