@@ -11,7 +11,10 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
    damping made implicit ((M + dt D) qdd, D = -d tau / d qd); semi-implicit Euler;
 2'. kinematics, support points and contact forces of the new state (for conditions and the next step);
 6. re-interpolation: the next step's qdd_cmd from the actual p, p', the actual p'' filtered
-   over 50 ms (see below) and the ideal at t + H;
+   over 50 ms (see below) and the ideal at t + H, held within the joint's range (a key past it
+   asks for the range's end at rest: pressed against the passive tissue at the limit, the
+   muscles stored a command that snapped the joint back when the load left it, as a trailing
+   foot's ankle did at toe-off, kicking the body off the ground);
 7. intermediate and final conditions of the running movements, on the new state, latched;
 8. recording of q into the output frame, where this step ends on one;
 and, if the simulation tracks them, the outcomes of the take (kernels/outcomes.py): muscle use
@@ -197,6 +200,10 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
             st.qdd_cmd[i, k] = st.qdd[i, k]
             continue
         ideal = spline_eval(st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t, i, k, t + preview)
+        if ideal[0] > mu.upper[k]:  # a key past the joint's range: its end, at rest
+            ideal = wp.vec3(mu.upper[k], 0.0, 0.0)
+        elif ideal[0] < mu.lower[k]:
+            ideal = wp.vec3(mu.lower[k], 0.0, 0.0)
         seed = st.qdd_cmd[i, k] + wp.min(dt / ACC_TAU, 1.0) * (st.qdd[i, k] - st.qdd_cmd[i, k])
         st.qdd_cmd[i, k] = reinterp_acc(st.q[i, m.jnt_qposadr[j]], st.qd[i, k], seed, ideal, preview, dt)
     # 7. conditions of the running movements on the new state

@@ -69,6 +69,23 @@ def test_weak_arm_lags_and_sags_within_its_limits(arm, device):
     assert strain.max() == pytest.approx(1.0)  # saturated while sagging
 
 
+def test_key_past_the_range_is_held_at_its_end(arm, device):
+    """A key past a joint's range asks for the range's end, at rest: the arm keyed 0.6 rad past
+    150 degrees ends where the arm keyed to exactly 150 degrees does, still, not pressed past it."""
+    upper = np.radians(150.0)
+    sim = wa.Simulation(arm, 2, dt=1e-3, device=device)
+    sim.set_keys("shoulder", [0.5], np.array([[upper + 0.6], [upper]]))
+    q = []
+    for _ in range(1500):
+        sim.step(1)
+        q.append(sim.q[:, 0].copy())
+    q = np.array(q)
+    np.testing.assert_allclose(q[-1, 0], q[-1, 1], atol=2e-3)
+    assert np.abs(q[-1] - upper).max() < 0.01
+    assert q[:, 0].max() < upper + 0.01
+    assert np.abs(sim.qd[:, 0]).max() < 0.01
+
+
 def _curves(ch, p, v, device):
     mu = make_muscles(ch, device)
 
