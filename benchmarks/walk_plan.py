@@ -16,13 +16,18 @@ Measured, in the single supports:
   the pendulum's response to that error (Kajita et al. 2003, the second stage; 3 iterations).
   The finite differences spike where a leg reaches the IK's reach (a kink in the motion), so the
   table gives the median, the 90th percentile and the share within 2 cm, not the maximum;
-* the peer, MuJoCo (float64, its own contacts): the poses played open loop through stiff position
-  servos (kp 3000 N m/rad, kv 60 N m s/rad, implicit integration), at the contacts' default
-  damping ratio 1 and at 0.3 and 0.1, the latter close to warpanim's penalty contact (about 0.1
-  vertically under the humanoid's weight); the steps begun before the pelvis drops below 0.75 m
-  (or the plan ends), and how far the root got of the plan's advance by then;
+* the peer, MuJoCo (float64), playing the poses open loop:
+  - through stiff position servos (kp 3000 N m/rad, kv 60 N m s/rad, implicit integration) on
+    MuJoCo's own contacts at their default damping ratio 1 and at 0.3 and 0.1;
+  - through the same servos on warpanim's penalty contact (``PenaltyContact``: the model of
+    kernels/contact.py with ContactParams' defaults on the foot boxes' corners, explicit, 1 ms);
+  - on warpanim's penalty contact with warpanim's tracking (``warpanim_control``: hybrid inverse
+    dynamics with the contact forces taken as given, the quintic re-interpolation toward the plan
+    80 ms ahead, the commanded p'' filtered over 50 ms) and ideal actuators;
+  each: the steps begun before the pelvis drops below 0.75 m (or the plan ends), and how far the
+  root got of the plan's advance by then;
 * warpanim's own simulation (its muscles and penalty contact) playing the same poses open loop,
-  each joint keyed every 10 ms to the pose 40 ms ahead: the same two numbers.
+  each joint keyed at every tick of 10 ms to the poses 20 to 160 ms ahead: the same two numbers.
 Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
@@ -176,26 +181,114 @@ def heel_off(ank, hip, reach, stance):
     return np.where(beta[:, None] > 0, at(beta), ank), beta
 
 
-def play_in_mujoco(ch, plan, q, dampratio):
-    """Steps taken open loop through stiff position servos before the pelvis drops below 0.75 m."""
+def mujoco_humanoid(servos):
+    """The humanoid in MuJoCo: its motors replaced by stiff position servos (kp 3000 N m/rad, kv
+    60 N m s/rad) or removed (servos False: joint torques are applied as forces)."""
     spec = mujoco.MjSpec.from_file(str(pathlib.Path(wa.__file__).parent / "characters" / "humanoid.xml"))
     for a in list(spec.actuators):
         spec.delete(a)
     for j in spec.joints:
-        if j.type == mujoco.mjtJoint.mjJNT_HINGE:
+        if servos and j.type == mujoco.mjtJoint.mjJNT_HINGE:
             a = spec.add_actuator()
             a.name, a.target, a.trntype = j.name, j.name, mujoco.mjtTrn.mjTRN_JOINT
             a.gaintype, a.biastype = mujoco.mjtGain.mjGAIN_FIXED, mujoco.mjtBias.mjBIAS_AFFINE
             a.gainprm[0], a.biasprm[:3], a.ctrllimited = 3000.0, [0.0, -3000.0, -60.0], False
     m = spec.compile()
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    m.geom_solref[:, 1] = dampratio
+    return m
+
+
+class PenaltyContact:
+    """warpanim's contact model (kernels/contact.py, ContactParams' defaults) in MuJoCo, on the
+    corners of the foot boxes, whose own contacts are switched off: per point a normal spring and
+    damper, a stiction spring and damper to an anchor set where the point touches down, Coulomb's
+    limit, the anchor dragged along while sliding; taken explicitly, applied as qfrc_applied."""
+
+    def __init__(self, m):
+        c = wa.simulation.ContactParams()
+        self.k, self.c, self.kt, self.ct, self.mu = c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction
+        self.geoms = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")]
+        m.geom_contype[self.geoms] = m.geom_conaffinity[self.geoms] = 0
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        self.local = {g: signs * m.geom_size[g] for g in self.geoms}
+        self.anchor, self.jac = {}, np.zeros((3, m.nv))
+
+    def apply(self, m, d):
+        """qfrc_applied = the contact forces of the state in d (after mj_forward)."""
+        d.qfrc_applied[:] = 0.0
+        for g in self.geoms:
+            b = m.geom_bodyid[g]
+            for k, p in enumerate(d.geom_xpos[g] + self.local[g] @ d.geom_xmat[g].reshape(3, 3).T):
+                if p[2] >= 0.0:
+                    self.anchor.pop((g, k), None)
+                    continue
+                mujoco.mj_jac(m, d, self.jac, None, p, b)
+                v = self.jac @ d.qvel
+                fn = max(-self.k * p[2] - self.c * v[2], 0.0)
+                a = self.anchor.setdefault((g, k), p.copy())
+                ft = -self.kt * (p - a) - self.ct * v
+                ft[2] = 0.0
+                f = np.linalg.norm(ft)
+                if f > self.mu * fn:
+                    ft *= self.mu * fn / f
+                    self.anchor[g, k] = p + ft / self.kt
+                mujoco.mj_applyFT(m, d, ft + [0.0, 0.0, fn], np.zeros(3), p, b, d.qfrc_applied)
+
+
+def warpanim_control(m, d, q, qd, qdd, H=0.08):
+    """A closure giving MuJoCo warpanim's tracking (kernels/step.py): hybrid inverse dynamics of the
+    commanded joint accelerations with the free root unactuated and the contact forces in
+    qfrc_applied taken as given, the command re-interpolated at every step toward the plan at
+    t + H from the actual state and the commanded p'' moved toward the actual one over 50 ms.
+    Ideal actuators (no muscle limits). Returns a function adding the joint forces to qfrc_applied."""
+    j = np.arange(6, m.nv)
+    state = {"cmd": np.zeros(len(j)), "qd": d.qvel[j].copy()}
+    M = np.zeros((m.nv, m.nv))
+
+    def control():
+        h = m.opt.timestep
+        actual = (d.qvel[j] - state["qd"]) / h
+        state["qd"] = d.qvel[j].copy()
+        a = state["cmd"] + min(h / 0.05, 1.0) * (actual - state["cmd"])
+        i = min(int(round((d.time + H) / DT)), len(q) - 1)
+        E0 = q[i, j + 1] - d.qpos[j + 1] - d.qvel[j] * H - 0.5 * a * H * H
+        E1, E2 = qd[i, j] - d.qvel[j] - a * H, qdd[i, j] - a
+        c3 = (10 * E0 - 4 * E1 * H + 0.5 * E2 * H * H) / H ** 3
+        c4 = (-15 * E0 + 7 * E1 * H - E2 * H * H) / H ** 4
+        c5 = (6 * E0 - 3 * E1 * H + 0.5 * E2 * H * H) / H ** 5
+        state["cmd"] = a + h * (6 * c3 + h * (12 * c4 + h * 20 * c5))
+        mujoco.mj_fullM(m, d, M)
+        acc, bias, f = np.zeros(m.nv), d.qfrc_bias - d.qfrc_passive, d.qfrc_applied.copy()
+        acc[j] = state["cmd"]
+        acc[:6] = np.linalg.solve(M[:6, :6], f[:6] - bias[:6] - M[:6, 6:] @ acc[j])
+        d.qfrc_applied[j] += (M @ acc + bias - f)[j]
+    return control
+
+
+def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
+    """Steps taken open loop in MuJoCo before the pelvis drops below 0.75 m: through stiff
+    position servos or warpanim's tracking (``control``), on MuJoCo's contacts at ``dampratio``
+    or (None) on warpanim's penalty contact, at warpanim's step of 1 ms."""
+    m = mujoco_humanoid(control == "servos")
+    if dampratio is not None:
+        m.geom_solref[:, 1] = dampratio
+    else:
+        m.opt.timestep = 1e-3
+        contact = PenaltyContact(m)
     d = mujoco.MjData(m)
     d.qpos[:] = q[0]
-    cols = [m.jnt_qposadr[m.actuator_trnid[i, 0]] for i in range(m.nu)]
+    qd = np.zeros((len(q), m.nv))
+    qd[:, :3], qd[:, 6:] = np.gradient(q[:, :3], DT, axis=0), np.gradient(q[:, 7:], DT, axis=0)
+    track = warpanim_control(m, d, q, qd, np.gradient(qd, DT, axis=0)) if control == "warpanim" else None
+    cols = [m.jnt_qposadr[m.actuator_trnid[k, 0]] for k in range(m.nu)]
     i = 0
     while d.time < plan.t[-1] and d.qpos[2] >= UPRIGHT_Z:
         i = min(int(d.time / DT), len(q) - 1)
+        if dampratio is None:
+            mujoco.mj_forward(m, d)
+            contact.apply(m, d)
+        if track is not None:
+            track()
         d.ctrl[:] = q[i, cols]
         mujoco.mj_step(m, d)
     return plan.progress(i, d.qpos[0] - q[0, 0])
@@ -203,12 +296,13 @@ def play_in_mujoco(ch, plan, q, dampratio):
 
 def play_in_warpanim(ch, plan, q):
     """Steps taken by warpanim's simulation (its muscles, its contact) playing the poses open loop:
-    at every tick of 10 ms each joint is keyed to the pose 40 ms ahead."""
+    at every tick of 10 ms each joint is keyed to the poses 20, 40, ..., 160 ms ahead, past the
+    re-interpolation's preview (80 ms; past its last key the ideal trajectory is at rest)."""
     from warpanim.conditions import Elapsed
     from warpanim.movement import ElementaryMovement
     joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
     cols = {name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints}
-    lead = 0.04
+    lead = 0.02 * np.arange(1, 9)
 
     class Replay(ElementaryMovement):
         name, dofs, feedback = "replay", tuple(joints), True
@@ -218,8 +312,8 @@ def play_in_warpanim(ch, plan, q):
             return np.array([plan.t[-1]])
 
         def keys(self, t, state, params):
-            i = np.clip(np.round((t + lead) / DT).astype(int), 0, len(q) - 1)
-            return {name: (np.full((len(t), 1), lead), q[i, c][:, None]) for name, c in cols.items()}
+            i = np.clip(np.round((t[:, None] + lead) / DT).astype(int), 0, len(q) - 1)
+            return {name: (np.broadcast_to(lead, i.shape), q[i, c]) for name, c in cols.items()}
 
     sim = wa.Simulation(ch, 1, device="cpu")
     sim.set_state(q[:1], np.zeros((1, ch.nv)))
@@ -248,16 +342,18 @@ def main(argv=None):
         label = "as planned" if iteration == 0 else f"corrected x {iteration}"
         rows.append((label, *np.percentile(err, [50, 90]), np.mean(err < 0.02)))
         if iteration in (0, 3):
-            played[label] = [play_in_mujoco(ch, plan, q, r) for r in (1.0, 0.3, 0.1)] + [play_in_warpanim(ch, plan, q)]
+            played[label] = ([play_in_mujoco(ch, plan, q, r) for r in (1.0, 0.3, 0.1)]
+                             + [play_in_mujoco(ch, plan, q, None, c) for c in ("servos", "warpanim")]
+                             + [play_in_warpanim(ch, plan, q)])
         if iteration < 3:
             plan.correct(plan.zmp_error(q))
-    lines = ["| CoM plan | full-body ZMP off the plan in single support: median / 90th percentile (cm) | "
-             "within 2 cm | MuJoCo open loop, steps (root advance of the plan's) at contact damping ratio 1 / 0.3 / 0.1 "
-             "| warpanim open loop |", "|---|---|---|---|---|"]
+    lines = ["| CoM plan | full-body ZMP off the plan in single support: median / 90th percentile (cm) | within 2 cm "
+             "| MuJoCo, its contacts at damping ratio 1 / 0.3 / 0.1, servos | MuJoCo, warpanim's contact, servos "
+             "| MuJoCo, warpanim's contact and tracking | warpanim |", "|---|---|---|---|---|---|---|"]
     for label, p50, p90, near in rows:
-        mj = " / ".join(str(s) for s in played[label][:3]) if label in played else ""
-        own = str(played[label][3]) if label in played else ""
-        lines.append(f"| {label} | {100 * p50:.1f} / {100 * p90:.1f} | {100 * near:.0f} % | {mj} | {own} |")
+        runs = played.get(label, [""] * 6)
+        lines.append(f"| {label} | {100 * p50:.1f} / {100 * p90:.1f} | {100 * near:.0f} % | {' / '.join(runs[:3])} "
+                     f"| {runs[3]} | {runs[4]} | {runs[5]} |")
     lines += ["", f"Wall time: {time.perf_counter() - t_wall:.0f} s."]
     report("walk plan", "CPU (numpy, MuJoCo)", "walk_plan.py", argv,
            f"A point-mass walking plan for the built-in humanoid (stride {args.stride:g} m per two steps, "
