@@ -19,8 +19,9 @@ Measured, in the single supports:
 * the peer, MuJoCo (float64), playing the poses open loop:
   - through stiff position servos (kp 3000 N m/rad, kv 60 N m s/rad, implicit integration) on
     MuJoCo's own contacts at their default damping ratio 1 and at 0.3 and 0.1;
-  - through the same servos on warpanim's penalty contact (``PenaltyContact``: the model of
-    kernels/contact.py with ContactParams' defaults on the foot boxes' corners, explicit, 1 ms);
+  - through the same servos on warpanim's penalty contact (tests/mjref.py's ``PenaltyContact``:
+    the model of kernels/contact.py with ContactParams' defaults on the foot boxes' corners,
+    explicit, 1 ms);
   - on warpanim's penalty contact with warpanim's tracking (``warpanim_control``: hybrid inverse
     dynamics with the contact forces taken as given, the quintic re-interpolation toward the plan
     80 ms ahead, the commanded p'' filtered over 50 ms) and ideal actuators;
@@ -46,7 +47,9 @@ from warpanim.dynamics import forward_kinematics, set_down, zmp
 from warpanim.motions.legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
+sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "tests"))
 from capability import UPRIGHT_Z  # noqa: E402
+from mjref import PenaltyContact  # noqa: E402
 from report import report  # noqa: E402
 
 DT = 0.005  # s, the plan's grid
@@ -198,43 +201,6 @@ def mujoco_humanoid(servos):
     return m
 
 
-class PenaltyContact:
-    """warpanim's contact model (kernels/contact.py, ContactParams' defaults) in MuJoCo, on the
-    corners of the foot boxes, whose own contacts are switched off: per point a normal spring and
-    damper, a stiction spring and damper to an anchor set where the point touches down, Coulomb's
-    limit, the anchor dragged along while sliding; taken explicitly, applied as qfrc_applied."""
-
-    def __init__(self, m):
-        c = wa.simulation.ContactParams()
-        self.k, self.c, self.kt, self.ct, self.mu = c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction
-        self.geoms = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")]
-        m.geom_contype[self.geoms] = m.geom_conaffinity[self.geoms] = 0
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-        self.local = {g: signs * m.geom_size[g] for g in self.geoms}
-        self.anchor, self.jac = {}, np.zeros((3, m.nv))
-
-    def apply(self, m, d):
-        """qfrc_applied = the contact forces of the state in d (after mj_forward)."""
-        d.qfrc_applied[:] = 0.0
-        for g in self.geoms:
-            b = m.geom_bodyid[g]
-            for k, p in enumerate(d.geom_xpos[g] + self.local[g] @ d.geom_xmat[g].reshape(3, 3).T):
-                if p[2] >= 0.0:
-                    self.anchor.pop((g, k), None)
-                    continue
-                mujoco.mj_jac(m, d, self.jac, None, p, b)
-                v = self.jac @ d.qvel
-                fn = max(-self.k * p[2] - self.c * v[2], 0.0)
-                a = self.anchor.setdefault((g, k), p.copy())
-                ft = -self.kt * (p - a) - self.ct * v
-                ft[2] = 0.0
-                f = np.linalg.norm(ft)
-                if f > self.mu * fn:
-                    ft *= self.mu * fn / f
-                    self.anchor[g, k] = p + ft / self.kt
-                mujoco.mj_applyFT(m, d, ft + [0.0, 0.0, fn], np.zeros(3), p, b, d.qfrc_applied)
-
-
 def warpanim_control(m, d, q, qd, qdd, H=0.08):
     """A closure giving MuJoCo warpanim's tracking (kernels/step.py): hybrid inverse dynamics of the
     commanded joint accelerations with the free root unactuated and the contact forces in
@@ -274,7 +240,9 @@ def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
         m.geom_solref[:, 1] = dampratio
     else:
         m.opt.timestep = 1e-3
-        contact = PenaltyContact(m)
+        c = wa.simulation.ContactParams()
+        contact = PenaltyContact(m, [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")],
+                                 c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction)
     d = mujoco.MjData(m)
     d.qpos[:] = q[0]
     qd = np.zeros((len(q), m.nv))

@@ -1,7 +1,9 @@
 """MuJoCo references (float64) and model/state generators for the tests.
 
 References come from MuJoCo itself (mj_inverse, mj_fullM, mj_forward, mj_kinematics) with
-constraints disabled, never from warpanim.
+constraints disabled, never from warpanim. ``PenaltyContact`` is warpanim's documented contact
+model written again on MuJoCo's kinematics (mj_jac, mj_applyFT), for the contact tests and for
+benchmarks/walk_plan.py's playback in MuJoCo.
 """
 
 from __future__ import annotations
@@ -118,3 +120,39 @@ def random_tree_mjcf(rng, nbody=8, free_root=True, two_trees=False) -> str:
                   '      <geom type="sphere" size="0.05" contype="0" conaffinity="0"/>', "    </body>"]
     return ('<mujoco>\n  <option gravity="0.3 -0.2 -9.81"/>\n  <worldbody>\n' + "\n".join(lines)
             + "\n  </worldbody>\n</mujoco>\n")
+
+
+class PenaltyContact:
+    """warpanim's contact model (kernels/contact.py) written again on MuJoCo's kinematics, for the
+    corners of the given box geoms, whose own MuJoCo contacts are switched off: per corner below
+    z = 0 a normal spring and damper (N/m, N s/m), a stiction spring and damper to an anchor set
+    where the corner touches down, Coulomb's limit (the anchor dragged along while sliding).
+    ``apply`` puts the forces of the state in d (after mj_forward) into d.qfrc_applied."""
+
+    def __init__(self, m, geoms, stiffness, damping, tangent_stiffness, tangent_damping, friction):
+        self.k, self.c, self.kt, self.ct, self.mu = stiffness, damping, tangent_stiffness, tangent_damping, friction
+        self.geoms = list(geoms)
+        m.geom_contype[self.geoms] = m.geom_conaffinity[self.geoms] = 0
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        self.local = {g: signs * m.geom_size[g] for g in self.geoms}
+        self.anchor, self.jac = {}, np.zeros((3, m.nv))
+
+    def apply(self, m, d):
+        d.qfrc_applied[:] = 0.0
+        for g in self.geoms:
+            b = m.geom_bodyid[g]
+            for k, p in enumerate(d.geom_xpos[g] + self.local[g] @ d.geom_xmat[g].reshape(3, 3).T):
+                if p[2] >= 0.0:
+                    self.anchor.pop((g, k), None)
+                    continue
+                mujoco.mj_jac(m, d, self.jac, None, p, b)
+                v = self.jac @ d.qvel
+                fn = max(-self.k * p[2] - self.c * v[2], 0.0)
+                a = self.anchor.setdefault((g, k), p.copy())
+                ft = -self.kt * (p - a) - self.ct * v
+                ft[2] = 0.0
+                f = np.linalg.norm(ft)
+                if f > self.mu * fn:
+                    ft *= self.mu * fn / f
+                    self.anchor[g, k] = p + ft / self.kt
+                mujoco.mj_applyFT(m, d, ft + [0.0, 0.0, fn], np.zeros(3), p, b, d.qfrc_applied)

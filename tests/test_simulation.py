@@ -1,6 +1,7 @@
 """wa.Simulation: muscles, splines and re-interpolation, contact, failure isolation, determinism.
 
-References are analytic (free fall, Hill's curves, statics) and the keys themselves.
+References are analytic (free fall, Hill's curves, statics) and the keys themselves; the
+contact forces against the same model written on MuJoCo's kinematics (mjref.PenaltyContact).
 """
 
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 import warp as wp
 
 import warpanim as wa
+from mjref import PenaltyContact
 from warpanim.kernels.muscles import Muscles, force_length, force_velocity_and_slope, relax
 from warpanim.muscles import make_muscles, muscle_table
 from warpanim.splines import clamped_cubic, evaluate
@@ -210,6 +212,51 @@ def test_clamped_spline_through_keys():
 
 BOX = """<mujoco><worldbody><body name="box" pos="0 0 {z}"><freejoint/>
   <geom type="box" size="0.15 0.1 0.05" mass="10"/></body></worldbody></mujoco>"""
+
+
+def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
+    """The accelerations the contact gives a humanoid pressed into the ground, tilted and moving
+    (normal springs and dampers and the tangential dampers of a touchdown, on some corners of
+    each foot), against the same model on MuJoCo's Jacobians (float64): each instance minus a
+    twin 1 m up, which leaves the contact's share (muscles off, one short step)."""
+    import copy
+
+    import mujoco
+    from warpanim.dynamics import set_down
+    rng = np.random.default_rng(3)
+    q = np.repeat(set_down(humanoid, humanoid.rest_pose(), 5e-4), 3, 0)
+    q[:, 2] -= [0.002, 0.004, 0.003]
+    q[:, 3:7] = [[1.0, 0.0, 0.0, 0.0], [0.9998, 0.02, 0.0, 0.0], [0.9999, 0.0, -0.015, 0.0]]
+    qd = rng.normal(0.0, 0.3, (3, humanoid.nv))
+    lifted = q.copy()
+    lifted[:, 2] += 1.0
+    dt = 1e-5
+    sim = wa.Simulation(humanoid, 6, dt=dt, device=device)
+    sim.set_state(np.concatenate([q, lifted]), np.concatenate([qd, qd]))
+    sim.relax([n for k, n in enumerate(humanoid.dof_names) if k >= 6])
+    sim.step(1)
+    acc = (sim.qd - np.concatenate([qd, qd])) / dt
+    ours = acc[:3] - acc[3:]
+    assert sim.support[:3].any(1).all() and not sim.support[3:].any()
+    m = copy.deepcopy(humanoid.mj_model)  # PenaltyContact switches the feet's own contacts off
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    c = wa.simulation.ContactParams()
+    feet = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")]
+    for i in range(3):
+        contact = PenaltyContact(m, feet, c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction)
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = q[i], qd[i]
+        mujoco.mj_forward(m, d)
+        contact.apply(m, d)
+        ref = np.linalg.solve(_full_mass(m, d), d.qfrc_applied)
+        np.testing.assert_allclose(ours[i], ref, atol=1e-3 * np.abs(ref).max())
+
+
+def _full_mass(m, d):
+    import mujoco
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    return M
 
 
 def test_free_fall_matches_half_g_t_squared(write_mjcf, device):
