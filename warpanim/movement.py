@@ -22,7 +22,11 @@ that start it:
 ``feedback = True``, when it is run again at every scheduler tick), state a
 ``MovementState`` of those n instances, params {name: [n] values}. It returns
 {dof: (times, values)}: times [K] or [n, K] in s from now (> 0, increasing), values [n, K]
-or [K] in rad or m, for DOFs among ``dofs``. Past its last key a DOF holds that value.
+or [K] in rad or m, for DOFs among ``dofs``. Past its last key a DOF holds that value, at rest;
+a value past the joint's range asks for the range's end. The step aims at the ideal trajectory
+``Simulation.preview`` (0.08 s) ahead, so a feedback movement whose keys end sooner tells each
+DOF to stop at its last key at every tick; to keep a DOF moving, key it past the preview (as
+benchmarks/walk_plan.py does: the poses 20 to 160 ms ahead).
 ``limp`` names DOFs (among ``dofs``) whose muscles the movement switches off when it starts:
 they go limp (only the passive elastic forces near the joint limits act) until a later
 movement keys them.
