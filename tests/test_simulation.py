@@ -4,6 +4,9 @@ References are analytic (free fall, Hill's curves, statics) and the keys themsel
 contact forces against the same model written on MuJoCo's kinematics (mjref.PenaltyContact).
 """
 
+import copy
+
+import mujoco
 import numpy as np
 import pytest
 import warp as wp
@@ -219,9 +222,6 @@ def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
     (normal springs and dampers and the tangential dampers of a touchdown, on some corners of
     each foot), against the same model on MuJoCo's Jacobians (float64): each instance minus a
     twin 1 m up, which leaves the contact's share (muscles off, one short step)."""
-    import copy
-
-    import mujoco
     from warpanim.dynamics import set_down
     rng = np.random.default_rng(3)
     q = np.repeat(set_down(humanoid, humanoid.rest_pose(), 5e-4), 3, 0)
@@ -242,21 +242,16 @@ def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     c = wa.simulation.ContactParams()
     feet = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")]
+    M = np.zeros((m.nv, m.nv))
     for i in range(3):
         contact = PenaltyContact(m, feet, c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction)
         d = mujoco.MjData(m)
         d.qpos[:], d.qvel[:] = q[i], qd[i]
         mujoco.mj_forward(m, d)
         contact.apply(m, d)
-        ref = np.linalg.solve(_full_mass(m, d), d.qfrc_applied)
+        mujoco.mj_fullM(m, d, M)
+        ref = np.linalg.solve(M, d.qfrc_applied)
         np.testing.assert_allclose(ours[i], ref, atol=1e-3 * np.abs(ref).max())
-
-
-def _full_mass(m, d):
-    import mujoco
-    M = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, M)
-    return M
 
 
 def test_free_fall_matches_half_g_t_squared(write_mjcf, device):
