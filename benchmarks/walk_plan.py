@@ -157,15 +157,20 @@ class Plan:
 
     def zmp_error(self, q):
         """Full-body ZMP of poses q [T, nq] minus the plan's, [T, 2] m."""
-        qd = np.zeros((len(q), self.ch.nv))
-        qd[:, :3] = np.gradient(q[:, :3], DT, axis=0)
-        qd[:, 6:] = np.gradient(q[:, 7:], DT, axis=0)
-        return zmp(self.ch, q, qd, np.gradient(qd, DT, axis=0), ground_z=0.0) - self.zmp
+        return zmp(self.ch, q, *rates(q), ground_z=0.0) - self.zmp
 
     def correct(self, error):
         """Second stage: move the planned CoM by the pendulum's response to -error (spikes of the
         finite differences at contact switches clipped at 10 cm)."""
         self.com = self.com + self.pendulum(-np.clip(error, -0.1, 0.1), np.zeros(2))
+
+
+def rates(q):
+    """qd, qdd [T, nv] of poses q [T, nq] on the plan's grid by finite differences (the root
+    upright: its angular rates 0)."""
+    qd = np.zeros((len(q), q.shape[1] - 1))
+    qd[:, :3], qd[:, 6:] = np.gradient(q[:, :3], DT, axis=0), np.gradient(q[:, 7:], DT, axis=0)
+    return qd, np.gradient(qd, DT, axis=0)
 
 
 def heel_off(ank, hip, reach, stance):
@@ -240,14 +245,10 @@ def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
         m.geom_solref[:, 1] = dampratio
     else:
         m.opt.timestep = 1e-3
-        c = wa.simulation.ContactParams()
-        contact = PenaltyContact(m, [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")],
-                                 c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction)
+        contact = PenaltyContact(m, wa.simulation.ContactParams(), "foot_")
     d = mujoco.MjData(m)
     d.qpos[:] = q[0]
-    qd = np.zeros((len(q), m.nv))
-    qd[:, :3], qd[:, 6:] = np.gradient(q[:, :3], DT, axis=0), np.gradient(q[:, 7:], DT, axis=0)
-    track = warpanim_control(m, d, q, qd, np.gradient(qd, DT, axis=0)) if control == "warpanim" else None
+    track = warpanim_control(m, d, q, *rates(q)) if control == "warpanim" else None
     cols = [m.jnt_qposadr[m.actuator_trnid[k, 0]] for k in range(m.nu)]
     i = 0
     while d.time < plan.t[-1] and d.qpos[2] >= UPRIGHT_Z:

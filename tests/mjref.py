@@ -124,14 +124,16 @@ def random_tree_mjcf(rng, nbody=8, free_root=True, two_trees=False) -> str:
 
 class PenaltyContact:
     """warpanim's contact model (kernels/contact.py) written again on MuJoCo's kinematics, for the
-    corners of the given box geoms, whose own MuJoCo contacts are switched off: per corner below
-    z = 0 a normal spring and damper (N/m, N s/m), a stiction spring and damper to an anchor set
-    where the corner touches down, Coulomb's limit (the anchor dragged along while sliding).
+    corners of the box geoms of the bodies whose names start with ``prefix``, their own MuJoCo
+    contacts switched off: per corner below z = 0 a normal spring and damper (N/m, N s/m), a
+    stiction spring and damper to an anchor set where the corner touches down, Coulomb's limit
+    (the anchor dragged along while sliding). ``params`` has ContactParams' attributes.
     ``apply`` puts the forces of the state in d (after mj_forward) into d.qfrc_applied."""
 
-    def __init__(self, m, geoms, stiffness, damping, tangent_stiffness, tangent_damping, friction):
-        self.k, self.c, self.kt, self.ct, self.mu = stiffness, damping, tangent_stiffness, tangent_damping, friction
-        self.geoms = list(geoms)
+    def __init__(self, m, params, prefix):
+        self.k, self.c, self.mu = params.stiffness, params.damping, params.friction
+        self.kt, self.ct = params.tangent_stiffness, params.tangent_damping
+        self.geoms = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith(prefix)]
         m.geom_contype[self.geoms] = m.geom_conaffinity[self.geoms] = 0
         signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
         self.local = {g: signs * m.geom_size[g] for g in self.geoms}

@@ -240,11 +240,9 @@ def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
     assert sim.support[:3].any(1).all() and not sim.support[3:].any()
     m = copy.deepcopy(humanoid.mj_model)  # PenaltyContact switches the feet's own contacts off
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    c = wa.simulation.ContactParams()
-    feet = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("foot_")]
     M = np.zeros((m.nv, m.nv))
     for i in range(3):
-        contact = PenaltyContact(m, feet, c.stiffness, c.damping, c.tangent_stiffness, c.tangent_damping, c.friction)
+        contact = PenaltyContact(m, wa.simulation.ContactParams(), "foot_")
         d = mujoco.MjData(m)
         d.qpos[:], d.qvel[:] = q[i], qd[i]
         mujoco.mj_forward(m, d)
