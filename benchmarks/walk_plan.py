@@ -266,7 +266,9 @@ def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
 def play_in_warpanim(ch, plan, q):
     """Steps taken by warpanim's simulation (its muscles, its contact) playing the poses open loop:
     at every tick of 10 ms each joint is keyed to the poses 20, 40, ..., 160 ms ahead, past the
-    re-interpolation's preview (80 ms; past its last key the ideal trajectory is at rest)."""
+    re-interpolation's preview (80 ms; past its last key the ideal trajectory is at rest). The
+    plan is played as a sequence of movements, one per phase, each single-support phase
+    declaring its swing foot (ElementaryMovement.swing)."""
     from warpanim.conditions import Elapsed
     from warpanim.movement import ElementaryMovement
     joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
@@ -274,19 +276,27 @@ def play_in_warpanim(ch, plan, q):
     lead = 0.02 * np.arange(1, 9)
 
     class Replay(ElementaryMovement):
-        name, dofs, feedback = "replay", tuple(joints), True
+        dofs, feedback = tuple(joints), True
         final = Elapsed(at_least=1.0, relative=True)
 
+        def __init__(self, k, start, end, swing):
+            self.name, self.start, self.end = f"phase{k}", start, end
+            self.swing = () if swing < 0 else (("left_foot", "right_foot")[swing],)
+
         def duration(self, params):
-            return np.array([plan.t[-1]])
+            return np.array([self.end - self.start])
 
         def keys(self, t, state, params):
-            i = np.clip(np.round((t[:, None] + lead) / DT).astype(int), 0, len(q) - 1)
+            i = np.clip(np.round((self.start + t[:, None] + lead) / DT).astype(int), 0, len(q) - 1)
             return {name: (np.broadcast_to(lead, i.shape), q[i, c]) for name, c in cols.items()}
 
+    k, _ = plan.phase()
+    swing = np.where(plan.single_support(), np.clip(k, 0, plan.N - 1) % 2, -1)
+    cut = np.concatenate([[0], np.nonzero(np.diff(swing))[0] + 1, [len(swing)]])
+    phases = [Replay(j, plan.t[a], plan.t[b - 1], swing[a]) for j, (a, b) in enumerate(zip(cut[:-1], cut[1:]))]
     sim = wa.Simulation(ch, 1, device="cpu")
     sim.set_state(q[:1], np.zeros((1, ch.nv)))
-    sched = wa.Scheduler(sim, Replay(), tick=0.01)
+    sched = wa.Scheduler(sim, wa.CompoundMovement("plan", [phases]), tick=0.01)
     while sim.time < plan.t[-1] - 0.05 and sim.q[0, 2] >= UPRIGHT_Z and sim.status[0] == 0:
         sched.run(duration=0.05)
     return plan.progress(min(int(sim.time / DT), len(q) - 1), sim.q[0, 0] - q[0, 0])

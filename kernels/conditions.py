@@ -40,6 +40,7 @@ class Programs:
     node_prog: wp.array2d(dtype=int)  # [nodes, 6]: (start, end) of the initial, intermediate, final programs
     group_start: wp.array(dtype=int)  # [G + 1] CSR over group_pts
     group_pts: wp.array(dtype=int)  # support point indices of each group
+    lift: wp.array2d(dtype=int)  # [nodes, nsp] 1 where the node's movement lifts the support point (swing)
 
 
 @wp.struct

@@ -69,9 +69,11 @@ def nearest_surface(c: Contact, x: wp.vec3):
 
 @wp.func
 def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dtype=int),
-                   anchor: wp.array2d(dtype=wp.vec3), xfrc: wp.array3d(dtype=float)):
-    """Add the contact forces of instance i to xfrc [N, nbody, 6]; update support and anchor.
-    Needs kinematics and com_velocity."""
+                   anchor: wp.array2d(dtype=wp.vec3), xfrc: wp.array3d(dtype=float),
+                   fsp: wp.array3d(dtype=float)):
+    """Add the contact forces of instance i to xfrc [N, nbody, 6]; each support point's own to
+    fsp [N, nsp, 6] (force N, torque about its body's CoM N m, world; 0 where it does not touch);
+    update support and anchor. Needs kinematics and com_velocity."""
     v = i % m.nvariant
     for s in range(m.nsp):
         b = m.sp_body[s]
@@ -80,6 +82,8 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
         hit = nearest_surface(c, center)
         depth = r - hit[3]
         touching = int(0)
+        for k in range(6):
+            fsp[i, s, k] = 0.0
         if depth > 0.0:
             n = wp.vec3(hit[0], hit[1], hit[2])
             p = center - r * n
@@ -102,5 +106,7 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
             for k in range(3):
                 xfrc[i, b - 1, k] = xfrc[i, b - 1, k] + F[k]
                 xfrc[i, b - 1, 3 + k] = xfrc[i, b - 1, 3 + k] + T[k]
+                fsp[i, s, k] = F[k]
+                fsp[i, s, 3 + k] = T[k]
             touching = 1
         support[i, s] = touching

@@ -5,7 +5,13 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
 7a. the initial conditions of the movements that start now;
 1. ideal: the acceleration commanded by the last re-interpolation (``qdd_cmd``);
 2. the external pushes of this time, added to the contact forces;
-3. hybrid inverse dynamics: joint accelerations qdd_cmd, free root unactuated -> needed forces;
+3. hybrid inverse dynamics: joint accelerations qdd_cmd, free root unactuated, against the
+   external forces the movements expect -> needed forces. Expected are the pushes and the
+   contact forces, less those on support points that a running movement lifts (its ``swing``
+   groups: a step's swing foot, until its final condition holds). Contact on a lifted point is
+   a disturbance that the ground wins: a trailing toe that scuffs the ground at lift-off is
+   deflected instead of being driven through it by the muscles, which lifted the whole body
+   when inverse dynamics compensated the scuff;
 4. muscle pairs: real forces from the needed ones, strains updated;
 5. forward dynamics with the real forces and the external forces, the muscles' force-velocity
    damping made implicit ((M + dt D) qdd, D = -d tau / d qd); semi-implicit Euler;
@@ -23,8 +29,9 @@ and work, centre-of-mass statistics.
 Re-interpolation starts from the actual p'' low-pass filtered with a 50 ms time constant (the
 p'' this step commanded, moved toward the actual one by dt / 50 ms), a refinement of
 DESIGN.md's "actual p''". The two are equal whenever the muscles delivered the needed forces
-(steps 3 and 5 use the same contact and external forces); they differ only where the muscles
-fell short (strength, StrainSpd, or the active muscle changing sign). Starting from the actual
+and no lifted support point touches (steps 3 and 5 then use the same external forces); they
+differ where the muscles fell short (strength, StrainSpd, or the active muscle changing sign)
+and where the ground deflects a lifted point. Starting from the actual
 p'' carries each shortfall into the next command, and under contact the shortfalls come back
 every few steps; the filter passes sustained ones (a saturated joint's command does not wind
 up) and not those of single steps. Measured on the humanoid standing with the library's
@@ -80,6 +87,8 @@ class State:
     support: wp.array2d(dtype=int)  # [N, nsp] 1 where a support point touches
     anchor: wp.array2d(dtype=wp.vec3)  # [N, nsp] stiction anchors, world, m
     xfrc: wp.array3d(dtype=float)  # [N, nbody, 6] external forces of the step (contact + push)
+    xfrc_id: wp.array3d(dtype=float)  # [N, nbody, 6] those the inverse dynamics expects (step 3)
+    fsp: wp.array3d(dtype=float)  # [N, nsp, 6] contact force and torque (about the body's CoM) per support point
     seg_t: wp.array3d(dtype=float)  # [N, nv, S] spline segment start times, s
     seg_c: wp.array3d(dtype=wp.vec4)  # [N, nv, S] segment coefficients
     seg_n: wp.array2d(dtype=int)  # [N, nv] number of segments; -1: limp (muscles off, no ideal)
@@ -108,7 +117,7 @@ def sense(m: Model, c: Contact, st: State, d: Data, i: int):
     for b in range(m.nbody - 1):
         for k in range(6):
             st.xfrc[i, b, k] = 0.0
-    contact_forces(m, c, d, i, st.support, st.anchor, st.xfrc)
+    contact_forces(m, c, d, i, st.support, st.anchor, st.xfrc, st.fsp)
 
 
 @wp.kernel
@@ -118,6 +127,25 @@ def sense_kernel(m: Model, c: Contact, st: State, d: Data):
     sense(m, c, st, d, i)
     if st.outcomes.shape[0] > 0:
         outcomes_start(m, d, i, st.outcomes)
+
+
+@wp.func
+def expected_forces(pr: Programs, sl: Slots, m: Model, st: State, i: int):
+    """st.xfrc_id of instance i: st.xfrc less the contact on the support points that a running
+    movement (its final condition not yet held) lifts."""
+    for b in range(st.xfrc.shape[1]):
+        for k in range(6):
+            st.xfrc_id[i, b, k] = st.xfrc[i, b, k]
+    for s in range(m.nsp):
+        lifted = int(0)
+        for slot in range(sl.node.shape[1]):
+            n = sl.node[i, slot]
+            if n >= 0 and sl.latch[i, slot] == 0 and pr.lift[n, s] != 0:
+                lifted = 1
+        if lifted != 0:
+            b = m.sp_body[s] - 1
+            for k in range(6):
+                st.xfrc_id[i, b, k] = st.xfrc_id[i, b, k] - st.fsp[i, s, k]
 
 
 @wp.func
@@ -146,9 +174,11 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
             f = st.push_force[i, s]
             for k in range(3):
                 st.xfrc[i, pb, k] = st.xfrc[i, pb, k] + f[k]
-    # 3. hybrid inverse dynamics with the commanded accelerations (also the composite inertias,
-    # which step 5 reuses: the configuration does not change in between)
-    hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc, 1, st.need)
+    # 3. hybrid inverse dynamics with the commanded accelerations against the expected external
+    # forces (also the composite inertias, which step 5 reuses: the configuration does not change
+    # in between)
+    expected_forces(pr, sl, m, st, i)
+    hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc_id, 1, st.need)
     # 4. muscles
     v = i % m.nvariant
     rate = float(0.0)  # the fastest strain change of this step, share of its limit (for the outcomes)

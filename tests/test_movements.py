@@ -436,6 +436,8 @@ time = ["swing.time", "back.time"]
     ('name = "x"\n', "needs \\[\\[keys\\]\\]"),
     ('limp = "shoulder"\n', "limp must be a list of DOF names"),
     ('limp = ["shoulder"]\n[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n', "'shoulder' is both keyed and limp"),
+    ('swing = "left_foot"\n[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n',
+     "swing must be a list of support group names"),
     ('[[keys]\n', "not valid TOML"),
 ])
 def test_toml_errors_name_file_line_and_fix(tmp_path, text, match):
@@ -454,3 +456,7 @@ def test_toml_errors_found_when_run(arm, device, tmp_path):
     p.write_text('[params.t]\ndomain = [-1, 1]\ndefault = 0.5\n[[keys]]\ndof = "shoulder"\ntimes = ["t"]\nvalues = [1]\n')
     with pytest.raises(wa.MovementError, match=r"times must be > 0 and increasing.*instance row 0"):
         wa.Scheduler(_sim(arm, 1, device), wa.load_movement(p), params={"t": -0.5}).run()
+    p.write_text('swing = ["foot"]\n[[keys]]\ndof = "shoulder"\ntimes = [0.5]\nvalues = [1.0]\n')
+    with pytest.raises(wa.MovementError, match=f"{p}: movement 'm': swing: character 'arm': support group 'foot' "
+                                               "names no support point"):
+        wa.Scheduler(_sim(arm, 1, device), wa.load_movement(p))

@@ -252,6 +252,44 @@ def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
         np.testing.assert_allclose(ours[i], ref, atol=1e-3 * np.abs(ref).max())
 
 
+def test_inverse_dynamics_leaves_out_the_contact_a_movement_lifts(humanoid, device):
+    """While a movement lifts a support group (its swing), the needed forces are the hybrid
+    inverse dynamics against the contact on the other support points only; once its final
+    condition holds, against all of it. The humanoid stands pressed into the ground, so that the
+    left foot carries about half its weight."""
+    from warpanim.conditions import Elapsed
+    from warpanim.dynamics import hybrid_dynamics, set_down
+    legs = [n for n in humanoid.dof_names if n.endswith("_l") and n.split("_")[0] in ("hip", "knee", "ankle")]
+
+    class Lift(wa.ElementaryMovement):
+        name, dofs, swing = "lift", tuple(legs), ("left_foot",)
+        final = Elapsed(at_least=0.003)
+
+        def keys(self, t, state, params):
+            return {d: (np.array([0.2]), state.p(d)[:, None]) for d in legs}
+
+    q = set_down(humanoid, humanoid.rest_pose(), 2e-3)
+    sim = wa.Simulation(humanoid, 1, dt=1e-3, device=device)
+    sim.set_state(q, np.zeros((1, humanoid.nv)))
+    sched = wa.Scheduler(sim, Lift(), tick=1e-3)
+    body = np.asarray(humanoid.support_body) - 1  # world excluded, as in xfrc
+    left = body == humanoid.body_names.index("foot_l")
+    lifted = []
+    for _ in range(6):
+        q0, qd0, cmd, contact = (a.copy() for a in (sim.q, sim.qd, sim._st.qdd_cmd.numpy(), sim.contact))
+        sched.run(duration=1e-3)
+        need = {}
+        for name, leave_out in (("lifted", left), ("all", np.zeros_like(left))):
+            xfrc = np.zeros((1, humanoid.nbody, 6))
+            np.add.at(xfrc[0], body[~leave_out], contact[0, ~leave_out])
+            need[name] = hybrid_dynamics(humanoid, q0, qd0, cmd, xfrc, device=device)[1]
+        assert np.abs(need["lifted"] - need["all"]).max() > 10.0  # the left foot's contact matters
+        match = [np.abs(sim.need - v).max() < 1e-3 * np.abs(v).max() for v in need.values()]
+        assert sum(match) == 1
+        lifted.append(match[0])
+    assert lifted == [True] * 3 + [False] * 3
+
+
 def test_free_fall_matches_half_g_t_squared(write_mjcf, device):
     ch = wa.load_character(write_mjcf(BOX.format(z=10.0)))
     sim = wa.Simulation(ch, 1, dt=1e-3, device=device)

@@ -172,6 +172,8 @@ def _motions(args, parser) -> int:
         print("DOFs: " + ", ".join(m.dofs))
         if m.limp:
             print("limp (muscles off from its start): " + ", ".join(m.limp))
+        if m.swing:
+            print("swing (lifted, their contact left out of inverse dynamics): " + ", ".join(m.swing))
         defaults = {p.name: np.atleast_1d(p.default) for p in m.params}
         print(f"nominal duration: {float(m.duration(defaults)[0]):g} s (defaults)")
         for role in ("initial", "intermediate", "final"):

@@ -30,6 +30,12 @@ benchmarks/walk_plan.py does: the poses 20 to 160 ms ahead).
 ``limp`` names DOFs (among ``dofs``) whose muscles the movement switches off when it starts:
 they go limp (only the passive elastic forces near the joint limits act) until a later
 movement keys them.
+``swing`` names support groups (the character's groups file: "left_foot") that the movement
+lifts off the ground, as a step lifts its swing foot. While it runs and until its final
+condition holds, the inverse dynamics leaves the contact on them out (kernels/step.py, step 3):
+a swing foot that scuffs the ground is deflected by it, where the muscles would otherwise
+drive it through the ground with up to their full strength and lift the body. The contact
+still acts on the motion. Movements without ``swing`` (the default) expect every contact.
 
 Movements written as TOML files are loaded by ``warpanim.load_movement`` (movement_file.py).
 """
@@ -87,6 +93,7 @@ class ElementaryMovement:
     final: Condition | None = None
     feedback: bool = False
     limp: tuple = ()
+    swing: tuple = ()
 
     @property
     def param_dict(self) -> dict[str, Param]:
@@ -126,6 +133,11 @@ class ElementaryMovement:
         stray = [d for d in self.limp if d not in self.dofs]
         if stray:
             raise MovementError(f"movement '{self.name}': limp DOF '{stray[0]}' is not among its dofs")
+        for g in self.swing:
+            try:
+                ch.support_group(g)
+            except KeyError as e:
+                raise MovementError(f"movement '{self.name}': swing: {e.args[0]}") from None
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
             raise MovementError(f"movement '{self.name}': parameter names repeat: {names}")

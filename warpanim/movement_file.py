@@ -7,6 +7,7 @@ An elementary movement::
     duration = "time"                   # nominal duration, s (number or expression)
     dofs = ["shoulder_flex_r"]          # default: the DOFs its keys drive and the limp ones
     limp = ["elbow_flex_r"]             # DOFs whose muscles it switches off (they go limp)
+    swing = ["right_foot"]              # support groups it lifts (ElementaryMovement.swing)
 
     [params.angle]                      # type, domain, default, unit, doc (warpanim.params)
     type = "float"
@@ -163,7 +164,7 @@ class TomlMovement(ElementaryMovement):
     """An elementary movement read from a TOML file (see the module docstring)."""
 
     def __init__(self, data: dict, w: _Where):
-        allowed = {"name", "doc", "duration", "dofs", "limp", "params", "keys", "reach", "conditions"}
+        allowed = {"name", "doc", "duration", "dofs", "limp", "swing", "params", "keys", "reach", "conditions"}
         extra = sorted(set(data) - allowed)
         if extra:
             raise w.error(f"unknown key '{extra[0]}' (allowed: {', '.join(sorted(allowed))})", extra[0])
@@ -187,6 +188,10 @@ class TomlMovement(ElementaryMovement):
         if not isinstance(limp, list) or not all(isinstance(d, str) for d in limp):
             raise w.error("limp must be a list of DOF names", "limp")
         self.limp = tuple(dict.fromkeys(limp))
+        swing = data.get("swing", [])
+        if not isinstance(swing, list) or not all(isinstance(g, str) for g in swing):
+            raise w.error("swing must be a list of support group names (the character's groups file)", "swing")
+        self.swing = tuple(dict.fromkeys(swing))
         if not self._keys and not self._reach and not self.limp:
             raise w.error("an elementary movement needs [[keys]], [[reach]] or limp (or [[track]] for a compound)")
         driven = [k[0] for k in self._keys] + [d for r in self._reach for d in r[4]]

@@ -81,8 +81,11 @@ class Scheduler:
     def _compile(self):
         ch, sim, c = self.ch, self.sim, self.movement
         groups, ops, node_prog, self._leaves = [], [], [], []
-        for node in c.nodes:
+        lift = np.zeros((len(c.nodes), max(len(ch.support_point_names), 1)), np.int32)
+        for b, node in enumerate(c.nodes):
             m, rng, leaves = node.movement, [], []
+            for g in m.swing:  # names checked by m.check
+                lift[b, ch.support_group(g)] = 1
             for cond in (m.initial, m.intermediate, m.final_condition):
                 try:
                     prog, lv = compile_condition(cond, ch, groups, len(leaves))
@@ -104,6 +107,7 @@ class Scheduler:
         pr.node_prog = wp.array(np.array(node_prog, np.int32), dtype=int, device=dev)
         pr.group_start = i32(np.cumsum([0] + [len(p) for p in pts]))
         pr.group_pts = i32(np.concatenate(pts) if pts else [])
+        pr.lift = wp.array(lift, dtype=int, device=dev)
         sl = Slots()
         T = c.ntracks
         sl.node = wp.full((N, T), -1, dtype=int, device=dev)

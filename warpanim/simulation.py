@@ -116,7 +116,7 @@ class Simulation:
         st.nstep, st.t, st.status = z(n, int), z(n), z(n, int)
         nsp = max(len(ch.support_point_names), 1)
         st.support, st.anchor = z((n, nsp), int), z((n, nsp), wp.vec3)
-        st.xfrc = z((n, ch.nbody, 6))
+        st.xfrc, st.xfrc_id, st.fsp = z((n, ch.nbody, 6)), z((n, ch.nbody, 6)), z((n, nsp, 6))
         st.seg_t, st.seg_c = z((n, nv, self.max_keys)), z((n, nv, self.max_keys), wp.vec4)
         st.seg_n, st.hold, st.end_t = z((n, nv), int), z((n, nv)), z((n, nv))
         P = self.max_pushes
@@ -364,6 +364,9 @@ class Simulation:
     strain = property(lambda self: self._st.strain.numpy(), doc="[N, nv, 2] muscle strains in [0, 1]")
     support = property(lambda self: self._st.support.numpy()[:, :len(self.ch.support_point_names)].astype(bool),
                        doc="[N, n_support_points] which support points touch")
+    contact = property(lambda self: self._st.fsp.numpy()[:, :len(self.ch.support_point_names)],
+                       doc="[N, n_support_points, 6] each support point's contact force (N) and its torque "
+                           "about the body's CoM (N m), world frame, in the current state")
     status = property(lambda self: self._st.status.numpy(),
                       doc="[N] 0 running, 1 failed (non-finite or runaway; frozen), 2 stopped by a condition")
 
@@ -407,7 +410,7 @@ def empty_plan(n: int, device) -> tuple[Programs, Slots]:
     z = lambda shape, dt=int: wp.zeros(shape, dtype=dt, device=device)  # noqa: E731
     pr = Programs()
     pr.op, pr.arg, pr.leaf = z(1), z(1), z(1)
-    pr.node_prog, pr.group_start, pr.group_pts = z((1, 6)), z(2), z(1)
+    pr.node_prog, pr.group_start, pr.group_pts, pr.lift = z((1, 6)), z(2), z(1), z((1, 1))
     sl = Slots()
     sl.node = wp.full((n, 1), -1, dtype=int, device=device)
     sl.start, sl.fresh, sl.latch = z((n, 1)), z((n, 1)), z((n, 1))
