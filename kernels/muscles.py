@@ -14,13 +14,27 @@ position p (rad or m) and velocity v:
   lower limit, muscle 1 the upper);
 * strain in [0, 1] moves toward its target at most rise * dt up and fall * dt down per step.
 
-The active muscle is chosen by the sign of the needed force; its target strain is the one
-that force needs; the other relaxes toward 0 and acts elastically:
-RealF = AM.StrainF(p) AM.Strain AM.VFC(v) + PM.RelaxF(p) + AM.RelaxF(p).
-The last term is a refinement of DESIGN.md's formula: a muscle's parallel elastic element acts
-whether or not the muscle is active, and near a limit the active muscle can be the stretched
-one (a load pushing the joint past its limit, the muscle pulling back): without it a weak
-character's joints would have no limits there. Away from the limits it is zero.
+The active muscle (AM) is chosen by the sign of the needed force; the other (PM) relaxes
+toward 0 as fast as its fall rate allows, and AM's target strain is the one that the force
+needs beyond the elastic forces and what PM still pulls. Where AM cannot relax fast enough for
+a need that drops, PM takes up the excess (within its rise rate): the antagonist brakes.
+RealF = AM.StrainF(p) AM.Strain AM.VFC(v) - PM.StrainF(p) PM.Strain PM.VFC(v)
+        + PM.RelaxF(p) + AM.RelaxF(p).
+Two refinements of DESIGN.md's formula (AM.StrainF AM.Strain AM.VFC + PM.RelaxF):
+* PM's own active force. In DESIGN.md's pair a muscle can only relax at its fall rate, and a
+  need that drops (a stance knee unloading at toe-off, a swing hip at the end of its swing)
+  was met 80 ms late; a need that changed sign dropped the old muscle's force at once, which no
+  muscle does. Both muscles pulling, a release is met at rise + fall (37.5 / s of full strength
+  instead of 12.5 / s), a reversal passes at the same rate without a jump, and the
+  co-contraction fades at the fall rate once the need is met
+  (tests/test_simulation.py, the antagonist test). Co-contraction also stiffens the joint:
+  both muscles' force-velocity damping acts. Measured on the walk plan played open loop in
+  benchmarks/walk_plan.py over 8 plans (stride 0.4 to 0.8 m): 37 of 48 steps against 27; quiet
+  stance (256 humanoids, 4 s, sigma 0.05 rad): 91.8 % upright against 89.8 %.
+* AM.RelaxF: a muscle's parallel elastic element acts whether or not the muscle is active, and
+  near a limit the active muscle can be the stretched one (a load pushing the joint past its
+  limit, the muscle pulling back): without it a weak character's joints would have no limits
+  there. Away from the limits it is zero.
 """
 
 import warp as wp
@@ -105,31 +119,48 @@ def muscle_pair(mu: Muscles, i: int, v: int, k: int, need: float, p: float, vel:
                 strain: wp.array3d(dtype=float), dt: float, relaxed: int, damp: wp.array2d(dtype=float)):
     """The real force of DOF k for needed force ``need``; updates strain[i, k, :] in place.
     The active muscle's target strain is what the needed force asks of it beyond the
-    elastic forces; a relaxed pair (a limp DOF) targets 0: both strains decay at the fall
-    rate and only the elastic forces remain. damp[i, k] gets the force's damping, -d force /
-    d vel >= 0 (N m s/rad or N s/m, from the force-velocity curve), for the step to integrate
-    implicitly."""
+    elastic forces and the relaxing antagonist's pull; the antagonist brakes an active muscle
+    that cannot relax fast enough (see the module docstring). A relaxed pair (a limp DOF)
+    targets 0: both strains decay at the fall rate and only the elastic forces remain.
+    damp[i, k] gets the force's damping, -d force / d vel >= 0 (N m s/rad or N s/m, from both
+    muscles' force-velocity curves), for the step to integrate implicitly."""
     active = int(0)
     sign = float(1.0)
     peak = mu.peak_pos[v, k]
+    peak_p = mu.peak_neg[v, k]  # the antagonist's
     if need < 0.0:
         active = 1
         sign = -1.0
         peak = mu.peak_neg[v, k]
+        peak_p = mu.peak_pos[v, k]
     passive = 1 - active
     relax_force = relax(mu, v, k, p, 0) + relax(mu, v, k, p, 1)
-    strain_f = peak * force_length(mu, k, p)  # StrainF, N m or N
+    fl = force_length(mu, k, p)
+    strain_f = peak * fl  # StrainF, N m or N
+    strain_fp = peak_p * fl
     fv = force_velocity_and_slope(mu, k, sign * vel)
+    fvp = force_velocity_and_slope(mu, k, -sign * vel)
     cap = strain_f * fv[0]
+    capp = strain_fp * fvp[0]
+    want = sign * (need - relax_force)  # >= 0 unless the elastic forces exceed the need
+    if relaxed != 0:
+        want = 0.0
+    sa = strain[i, k, active]
+    sp = strain[i, k, passive]
+    # the antagonist relaxes as fast as it can; the agonist takes up what is left
+    sp2 = wp.max(sp - mu.fall[k] * dt, 0.0)
     target = float(0.0)
     if cap > 0.0 and relaxed == 0:
-        target = wp.clamp(sign * (need - relax_force) / cap, 0.0, 1.0)
-    s = strain[i, k, active]
-    s = wp.clamp(target, s - mu.fall[k] * dt, s + mu.rise[k] * dt)
-    strain[i, k, active] = wp.clamp(s, 0.0, 1.0)
-    strain[i, k, passive] = wp.max(strain[i, k, passive] - mu.fall[k] * dt, 0.0)
-    damp[i, k] = -strain_f * strain[i, k, active] * fv[1]
-    return sign * cap * strain[i, k, active] + relax_force
+        target = wp.clamp((want + capp * sp2) / cap, 0.0, 1.0)
+    sa2 = wp.clamp(wp.clamp(target, sa - mu.fall[k] * dt, sa + mu.rise[k] * dt), 0.0, 1.0)
+    # an agonist that cannot relax fast enough is braked by its antagonist
+    excess = cap * sa2 - capp * sp2 - want
+    if excess > 0.0 and capp > 0.0 and relaxed == 0:
+        sp2 = wp.clamp(wp.min(sp2 + excess / capp, sp + mu.rise[k] * dt), 0.0, 1.0)
+    strain[i, k, active] = sa2
+    strain[i, k, passive] = sp2
+    damp[i, k] = -strain_f * sa2 * fv[1] - strain_fp * sp2 * fvp[1]
+    return sign * (cap * sa2 - capp * sp2) + relax_force
 
 
 @wp.func

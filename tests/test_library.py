@@ -174,10 +174,14 @@ def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, dev
     assert len(ends) == 2 and np.all(ends["time"] >= 0.7)  # at least `time` after its start at 0.2 s
     k = ch.dof_index("elbow_flex_r")
     elbow = lambda: sim.q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]  # noqa: E731
-    limp = elbow().copy()  # folded by the fall, near its limit of 2.62 rad, the arm under the body
+    assert np.all(elbow() > 2.5)  # folded by the fall, near its limit of 2.62 rad, the arm under the body
     sim.set_keys("elbow_flex_r", [0.5], np.full((2, 1), 1.2))
-    sim.step(800)
-    assert np.all(limp - elbow() > 0.1) and sim.strain[:, k, 1].min() > 0.9  # the extensor pulls, at full strain
+    extensor = []
+    for _ in range(16):
+        sim.step(50)
+        extensor.append(sim.strain[:, k, 1].copy())
+    assert np.max(extensor, 0).min() > 0.9  # the extensor pulls, at full strain,
+    np.testing.assert_allclose(elbow(), 1.2, atol=0.01)  # and brings the elbow to its key
     assert sim.strain[:, ch.dof_index("knee_flex_r")].max() == 0.0  # the others stay limp
 
 

@@ -13,7 +13,7 @@ import warp as wp
 
 import warpanim as wa
 from mjref import PenaltyContact
-from warpanim.kernels.muscles import Muscles, force_length, force_velocity_and_slope, relax
+from warpanim.kernels.muscles import Muscles, force_length, force_velocity_and_slope, muscle_pair, relax
 from warpanim.muscles import make_muscles, muscle_table
 from warpanim.splines import clamped_cubic, evaluate
 
@@ -108,6 +108,45 @@ def _curves(ch, p, v, device):
     wp.launch(k, dim=len(p), inputs=[mu, wp.array(p.astype(np.float32), device=device),
                                       wp.array(v.astype(np.float32), device=device), out], device=device)
     return out.numpy()
+
+
+def _pair(ch, needs, device, dt=1e-3):
+    """muscle_pair for DOF 0 at rest mid-range, one needed force (N m) per step: [steps, 3] the
+    force, the positive and the negative muscle's strain."""
+    @wp.kernel
+    def k(mu: Muscles, needs: wp.array(dtype=float), strain: wp.array3d(dtype=float),
+          damp: wp.array2d(dtype=float), dt: float, out: wp.array2d(dtype=float)):
+        for n in range(needs.shape[0]):
+            out[n, 0] = muscle_pair(mu, 0, 0, 0, needs[n], 0.0, 0.0, strain, dt, 0, damp)
+            out[n, 1] = strain[0, 0, 0]
+            out[n, 2] = strain[0, 0, 1]
+
+    out = wp.zeros((len(needs), 3), dtype=float, device=device)
+    wp.launch(k, dim=1, device=device, inputs=[make_muscles(ch, device), wp.array(needs, dtype=float, device=device),
+                                                wp.zeros((1, 1, 2), dtype=float, device=device),
+                                                wp.zeros((1, 1), dtype=float, device=device), dt, out])
+    return out.numpy()
+
+
+def test_an_antagonist_brakes_an_agonist_that_relaxes_too_slowly(arm, device):
+    """A muscle relaxes at its fall rate only (12.5 / s), so the antagonist brakes it: the arm's
+    pair (200 N m each way) released from full force to 20 % meets the need after
+    0.8 / (rise + fall) s instead of 0.8 / fall s, and the co-contraction then fades at the fall
+    rate with the force on the need. Reversed to -50 %, the force passes from +100 % to -50 % at
+    (rise + fall) x 200 N m per s, the old agonist fading while the new one rises: no jump."""
+    t = muscle_table(arm)
+    rate = (t["rise"][0] + t["fall"][0]) * 1e-3  # share of full strength per step
+    n = np.arange(1, 201)
+    hold = np.full(100, 200.0)
+    out = _pair(arm, np.concatenate([hold, np.full(200, 40.0)]), device)
+    assert out[99, 1] == 1.0 and out[99, 2] == 0.0
+    np.testing.assert_allclose(out[100:, 0], np.maximum(40.0, 200.0 * (1 - n * rate)), atol=0.01)
+    brake = out[100:, 2]
+    assert brake.max() == pytest.approx(0.8 * t["rise"][0] * 1e-3 / rate, abs=0.02)
+    assert brake[-100:].max() == 0.0 and out[-1, 1] == pytest.approx(0.2)
+    out = _pair(arm, np.concatenate([hold, np.full(200, -100.0)]), device)
+    np.testing.assert_allclose(out[100:, 0], np.maximum(-100.0, 200.0 * (1 - n * rate)), atol=0.01)
+    assert out[-1, 1] == 0.0 and out[-1, 2] == pytest.approx(0.5)
 
 
 def test_muscle_curves(arm, device):
