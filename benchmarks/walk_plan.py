@@ -7,8 +7,11 @@ at the stance sole's middle in single support and moving linearly in double supp
 each ``step``); the CoM of the linear inverted pendulum over that ZMP (the divergent component
 by backward recursion, the CoM integrated forward from rest). Its poses: the legs by the
 closed-form IK of motions/legs.py with the pelvis upright and placed so that the whole body's CoM
-is on the plan, the swing foot on a minimum-jerk path 5 cm high, a stance foot that the straight
-leg cannot reach rolled about its toe edge (heel off).
+is on the plan, a stance foot that the straight leg cannot reach rolled about its toe edge (heel
+off), the swing foot on a quintic from where and how fast it left the ground (still rolled) to
+its footfall at rest, 5 cm high at mid-swing, unrolling as it goes. (The swing used to start
+from the foot's flat position at rest: the ankle jumped at every lift-off, and the knee's
+velocity with it, by up to 12 rad/s in one grid step.)
 
 Measured, in the single supports:
 * how far the full-body ZMP of those poses (``wa.dynamics.zmp``, velocities and accelerations
@@ -127,9 +130,13 @@ class Plan:
         kk = np.clip(k, 0, self.N - 1)
         swing = np.where(self.single_support(), kk % 2, -1)  # 0 left, 1 right
         landed = np.where(k < 0, 1, np.minimum(np.where(tau >= self.Tss, kk + 2, kk + 1), self.N + 1))
-        u = np.clip(tau / self.Tss, 0, 1)
-        swing_xy = self.feet[kk] + smooth(u)[:, None] * (self.feet[kk + 2] - self.feet[kk])
-        swing_z = self.zg + LIFT * 64 * u ** 3 * (1 - u) ** 3
+        u = np.clip(tau / self.Tss, 0, 1)[:, None]
+        lift = LIFT * 64 * u[:, 0] ** 3 * (1 - u[:, 0]) ** 3
+        # quintic Hermite weights: from where and how fast the foot left the ground to the footfall
+        # at rest, without a jump in acceleration at either end
+        h_start, h_speed = 1 - smooth(u), (u - 6 * u ** 3 + 8 * u ** 4 - 3 * u ** 5) * self.Tss
+        lift_off = np.clip(np.arange(n) - np.round(tau / DT).astype(int) - 1, 1, n - 1)  # grid index before the swing
+        target = np.concatenate([self.feet[kk + 2], np.full((n, 1), self.zg)], 1)
         hip_z = self.zg + self.H
         pelvis = self.com.copy()
         for _ in range(3):  # the pelvis where the whole body's CoM is on the plan
@@ -138,9 +145,14 @@ class Plan:
                 last = np.where(landed % 2 == j, landed, landed - 1)
                 ank = np.concatenate([self.feet[last], np.full((n, 1), self.zg)], 1)
                 sw = swing == j
-                ank[sw, :2], ank[sw, 2] = swing_xy[sw], swing_z[sw]
                 hip = np.concatenate([pelvis + [0.0, SIDE_SIGN[s] * self.hy], np.full((n, 1), hip_z)], 1)
-                ank, beta = heel_off(ank, hip, 0.99 * (self.l1 + self.l2), ~sw & (k >= 0))
+                ank, beta = heel_off(ank, hip, 0.99 * (self.l1 + self.l2), k >= 0)
+                # the swing starts where the foot left the ground (rolled onto its toe) and unrolls
+                start, b0 = ank[lift_off], beta[lift_off]
+                v0, r0 = (start - ank[lift_off - 1]) / DT, (b0 - beta[lift_off - 1]) / DT
+                path = target + h_start * (start - target) + h_speed * v0
+                ank[sw] = path[sw] + np.outer(lift[sw], [0.0, 0.0, 1.0])
+                beta[sw] = (h_start[:, 0] * b0 + h_speed[:, 0] * r0)[sw]
                 d = ank - hip
                 angles = leg_ik(d[:, 0], d[:, 1], d[:, 2], np.full(n, self.l1), np.full(n, self.l2), s)
                 for name, a in zip(JOINTS, angles):
