@@ -315,7 +315,7 @@ def test_inverse_dynamics_leaves_out_the_contact_a_movement_lifts(humanoid, devi
     left = body == humanoid.body_names.index("foot_l")
     lifted = []
     for _ in range(6):
-        q0, qd0, cmd, contact = (a.copy() for a in (sim.q, sim.qd, sim._st.qdd_cmd.numpy(), sim.contact))
+        q0, qd0, cmd, contact = sim.q, sim.qd, sim._st.qdd_cmd.numpy().copy(), sim.contact
         sched.run(duration=1e-3)
         need = {}
         for name, leave_out in (("lifted", left), ("all", np.zeros_like(left))):
@@ -327,6 +327,14 @@ def test_inverse_dynamics_leaves_out_the_contact_a_movement_lifts(humanoid, devi
         assert sum(match) == 1
         lifted.append(match[0])
     assert lifted == [True] * 3 + [False] * 3
+
+
+def test_read_outs_are_copies(humanoid, device):
+    """A state read before a step keeps its values (on the CPU, warp's numpy() is a view)."""
+    sim = wa.Simulation(humanoid, 1, device=device)
+    before = [sim.q, sim.qd, sim.tau, sim.contact]
+    sim.step(5)
+    assert all(np.abs(b - a).max() > 0 for b, a in zip(before, [sim.q, sim.qd, sim.tau, sim.contact]))
 
 
 def test_free_fall_matches_half_g_t_squared(write_mjcf, device):

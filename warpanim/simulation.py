@@ -355,19 +355,20 @@ class Simulation:
         return np.array(self._frame_steps[start:]) / self.fps, np.concatenate(parts)
 
     # ---------------------------------------------------------------------------- read-outs
+    # Copies: on the CPU, warp's numpy() shares the state's memory, which the next step changes.
 
-    q = property(lambda self: self._st.q.numpy(), doc="[N, nq] generalized positions")
-    qd = property(lambda self: self._st.qd.numpy(), doc="[N, nv] generalized velocities")
-    qdd = property(lambda self: self._st.qdd.numpy(), doc="[N, nv] accelerations of the last step")
-    tau = property(lambda self: self._st.tau.numpy(), doc="[N, nv] forces the muscles applied in the last step")
-    need = property(lambda self: self._st.need.numpy(), doc="[N, nv] forces inverse dynamics asked for")
-    strain = property(lambda self: self._st.strain.numpy(), doc="[N, nv, 2] muscle strains in [0, 1]")
+    q = property(lambda self: _copy(self._st.q), doc="[N, nq] generalized positions")
+    qd = property(lambda self: _copy(self._st.qd), doc="[N, nv] generalized velocities")
+    qdd = property(lambda self: _copy(self._st.qdd), doc="[N, nv] accelerations of the last step")
+    tau = property(lambda self: _copy(self._st.tau), doc="[N, nv] forces the muscles applied in the last step")
+    need = property(lambda self: _copy(self._st.need), doc="[N, nv] forces inverse dynamics asked for")
+    strain = property(lambda self: _copy(self._st.strain), doc="[N, nv, 2] muscle strains in [0, 1]")
     support = property(lambda self: self._st.support.numpy()[:, :len(self.ch.support_point_names)].astype(bool),
                        doc="[N, n_support_points] which support points touch")
-    contact = property(lambda self: self._st.fsp.numpy()[:, :len(self.ch.support_point_names)],
+    contact = property(lambda self: _copy(self._st.fsp)[:, :len(self.ch.support_point_names)],
                        doc="[N, n_support_points, 6] each support point's contact force (N) and its torque "
                            "about the body's CoM (N m), world frame, in the current state")
-    status = property(lambda self: self._st.status.numpy(),
+    status = property(lambda self: _copy(self._st.status),
                       doc="[N] 0 running, 1 failed (non-finite or runaway; frozen), 2 stopped by a condition")
 
     def device_bytes(self) -> int:
@@ -403,6 +404,12 @@ class Simulation:
     def time(self) -> float:
         """Simulated time, s."""
         return self.steps * self.dt
+
+
+def _copy(a: wp.array) -> np.ndarray:
+    """A host copy of a device array (numpy() of a CPU array is a view of it)."""
+    h = a.numpy()
+    return h.copy() if a.device.is_cpu else h
 
 
 def empty_plan(n: int, device) -> tuple[Programs, Slots]:
