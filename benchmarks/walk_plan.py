@@ -1,6 +1,7 @@
 """Is a point-mass walking plan walkable by the built-in humanoid? Its full-body ZMP, and MuJoCo.
 
     python benchmarks/walk_plan.py [--stride 0.6] [--step 0.55] [--steps 6]
+    python benchmarks/walk_plan.py --variants 256 --steps 12 [--peer 32] [--device cuda:0]
 
 The plan (one humanoid, body scale 1): footsteps left first, ``stride`` m per two steps; the ZMP
 at the stance sole's middle in single support and moving linearly in double support (25 % of
@@ -32,6 +33,10 @@ Measured, in the single supports:
   root got of the plan's advance by then;
 * warpanim's own simulation (its muscles and penalty contact) playing the same poses open loop,
   each joint keyed at every tick of 10 ms to the poses 20 to 160 ms ahead: the same two numbers.
+With --variants n: n plans (stride U(0.4, 0.8) m, step U(0.45, 0.65) s, body scale 1; seeded)
+played together in one warpanim simulation of n instances on --device, and the first --peer of
+them in MuJoCo (its contacts at damping ratio 1 through the servos; warpanim's contact and
+tracking), one plan per CPU core: the share that take every step, and the steps taken.
 Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
@@ -44,6 +49,7 @@ import time
 
 import mujoco
 import numpy as np
+import warp as wp
 
 import warpanim as wa
 from warpanim.dynamics import forward_kinematics, set_down, zmp
@@ -275,43 +281,117 @@ def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
     return plan.progress(i, d.qpos[0] - q[0, 0])
 
 
-def play_in_warpanim(ch, plan, q):
-    """Steps taken by warpanim's simulation (its muscles, its contact) playing the poses open loop:
-    at every tick of 10 ms each joint is keyed to the poses 20, 40, ..., 160 ms ahead, past the
-    re-interpolation's preview (80 ms; past its last key the ideal trajectory is at rest). The
-    plan is played as a sequence of movements, one per phase, each single-support phase
-    declaring its swing foot (ElementaryMovement.swing)."""
+def play_in_warpanim(ch, plans, qs, device="cpu"):
+    """Play n plans (the same number of steps) with their poses qs [T_i, nq] open loop in one
+    warpanim simulation of n instances (its muscles, its contact): at every tick of 10 ms each
+    joint is keyed to the poses 20, 40, ..., 160 ms ahead, past the re-interpolation's preview
+    (80 ms; past its last key the ideal trajectory is at rest). Each plan is played as a sequence
+    of movements, one per phase (the start in double support, then each step's single and
+    double support), each single support declaring its swing foot (ElementaryMovement.swing).
+    Returns per plan the 'steps (m)' of Plan.progress where its pelvis dropped below UPRIGHT_Z
+    (or the plan ended)."""
     from warpanim.conditions import Elapsed
     from warpanim.movement import ElementaryMovement
+    from warpanim.params import Param
+    n, N = len(plans), plans[0].N
     joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
-    cols = {name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints}
+    cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints]
     lead = 0.02 * np.arange(1, 9)
+    length = max(len(q) for q in qs)
+    Q = np.stack([np.concatenate([q, np.repeat(q[-1:], length - len(q), 0)]) for q in qs])[:, :, cols]
+    T, Tss = np.array([pl.T for pl in plans]), np.array([pl.Tss for pl in plans])
+    ends = np.array([pl.t[-1] for pl in plans])
+    bounds = [np.zeros(n)] + [plans[0].t0 + k * T + d for k in range(N) for d in (0.0, Tss)] + [ends]
 
-    class Replay(ElementaryMovement):
+    class Phase(ElementaryMovement):
         dofs, feedback = tuple(joints), True
+        params = (Param("row", "int", (0, n), 0, "", "which plan"),)
         final = Elapsed(at_least=1.0, relative=True)
 
-        def __init__(self, k, start, end, swing):
-            self.name, self.start, self.end = f"phase{k}", start, end
-            self.swing = () if swing < 0 else (("left_foot", "right_foot")[swing],)
+        def __init__(self, j):
+            self.name, self.start, self.end = f"phase{j}", bounds[j], bounds[j + 1]
+            self.swing = (("left_foot", "right_foot")[(j - 1) // 2 % 2],) if j % 2 == 1 else ()
 
         def duration(self, params):
-            return np.array([self.end - self.start])
+            r = np.asarray(params["row"], int)
+            return self.end[r] - self.start[r]
 
         def keys(self, t, state, params):
-            i = np.clip(np.round((self.start + t[:, None] + lead) / DT).astype(int), 0, len(q) - 1)
-            return {name: (np.broadcast_to(lead, i.shape), q[i, c]) for name, c in cols.items()}
+            r = np.asarray(params["row"], int)
+            i = np.clip(np.round((self.start[r, None] + t[:, None] + lead) / DT).astype(int), 0, length - 1)
+            v = Q[r[:, None], i]
+            return {name: (np.broadcast_to(lead, i.shape), v[:, :, c]) for c, name in enumerate(joints)}
 
-    k, _ = plan.phase()
-    swing = np.where(plan.single_support(), np.clip(k, 0, plan.N - 1) % 2, -1)
-    cut = np.concatenate([[0], np.nonzero(np.diff(swing))[0] + 1, [len(swing)]])
-    phases = [Replay(j, plan.t[a], plan.t[b - 1], swing[a]) for j, (a, b) in enumerate(zip(cut[:-1], cut[1:]))]
-    sim = wa.Simulation(ch, 1, device="cpu")
-    sim.set_state(q[:1], np.zeros((1, ch.nv)))
-    sched = wa.Scheduler(sim, wa.CompoundMovement("plan", [phases]), tick=0.01)
-    while sim.time < plan.t[-1] - 0.05 and sim.q[0, 2] >= UPRIGHT_Z and sim.status[0] == 0:
+    phases = [Phase(j) for j in range(len(bounds) - 1)]
+    sim = wa.Simulation(ch, n, device=device)
+    sim.set_state(np.stack([q[0] for q in qs]), np.zeros((n, ch.nv)))
+    plan = wa.CompoundMovement("plan", [phases], merge={"row": [f"{m.name}.row" for m in phases]})
+    sched = wa.Scheduler(sim, plan, params={"row": np.arange(n)}, tick=0.01)
+    x0 = np.array([q[0, 0] for q in qs])
+    fell, advance = np.full(n, np.inf), np.zeros(n)
+    while sim.time < ends.max() - 0.05 and np.isinf(fell).any():
         sched.run(duration=0.05)
-    return plan.progress(min(int(sim.time / DT), len(q) - 1), sim.q[0, 0] - q[0, 0])
+        q, up = sim.q, np.isinf(fell)
+        advance[up] = q[up, 0] - x0[up]
+        fell[up & ((q[:, 2] < UPRIGHT_Z) | (sim.status != 0))] = sim.time
+    stop = np.minimum(fell, ends)
+    return [pl.progress(min(int(stop[i] / DT), len(qs[i]) - 1), advance[i]) for i, pl in enumerate(plans)]
+
+
+def corrected(ch, q0, stride, step, steps):
+    """A plan corrected three times, and its poses."""
+    plan = Plan(ch, q0, stride, step, steps)
+    for _ in range(3):
+        plan.correct(plan.zmp_error(plan.poses()))
+    return plan, plan.poses()
+
+
+_PEER = {}
+
+
+def _peer(i):
+    ch, plan, q = _PEER["ch"], *_PEER["plans"][i]
+    return [int(play_in_mujoco(ch, plan, q, r, c).split()[0]) for r, c in ((1.0, "servos"), (None, "warpanim"))]
+
+
+def ensemble(args, argv, ch, q0, t_wall):
+    """--variants n: n plans (stride U(0.4, 0.8) m, step U(0.45, 0.65) s, body scale 1) played in
+    one warpanim simulation on --device; the peer, MuJoCo (its contacts at damping ratio 1 through
+    the servos, and warpanim's contact and tracking with ideal actuators), plays the first --peer
+    of them on the CPU's cores."""
+    import multiprocessing
+    rng = np.random.default_rng(args.seed)
+    strides, steps = rng.uniform(0.4, 0.8, args.variants), rng.uniform(0.45, 0.65, args.variants)
+    plans = [corrected(ch, q0, a, b, args.steps) for a, b in zip(strides, steps)]
+    t_plan = time.perf_counter() - t_wall
+    m = min(args.peer, args.variants)
+    _PEER.update(ch=ch, plans=plans[:m])
+    with multiprocessing.get_context("fork").Pool() as pool:
+        peer = np.array(pool.map(_peer, range(m))).reshape(m, 2)
+    t_peer = time.perf_counter() - t_wall - t_plan
+    t0 = time.perf_counter()
+    ours = np.array([int(r.split()[0]) for r in play_in_warpanim(ch, *zip(*plans), device=args.device)])
+    t_ours = time.perf_counter() - t0
+    N = args.steps
+
+    def row(label, taken):
+        if not len(taken):
+            return f"| {label} | 0 | - | - |"
+        return f"| {label} | {len(taken)} | {100 * np.mean(taken == N):.1f} % | {np.mean(taken):.1f} |"
+    lines = [f"| player | plans | all {N} steps | steps taken (mean) |", "|---|---|---|---|",
+             row(f"warpanim ({args.device})", ours)]
+    for lo, hi in ((0.4, 0.533), (0.533, 0.667), (0.667, 0.8)):
+        sel = (strides >= lo) & (strides <= hi)
+        lines.append(row(f"warpanim, stride {lo:.2f} to {hi:.2f} m", ours[sel]))
+    lines += [row("warpanim, the peer's plans", ours[:m]), row("MuJoCo, its contacts (ratio 1), servos", peer[:, 0]),
+              row("MuJoCo, warpanim's contact and tracking", peer[:, 1]), "",
+              f"Wall time: {time.perf_counter() - t_wall:.0f} s (plans {t_plan:.0f} s, peer {t_peer:.0f} s, "
+              f"warpanim {t_ours:.0f} s)."]
+    dev = wp.get_device(args.device)
+    report("walk plan ensemble", f"{dev.name if dev.is_cuda else 'CPU (1 thread)'}, peer on {multiprocessing.cpu_count()} "
+           "CPU cores", "walk_plan.py", argv,
+           f"{args.variants} point-mass walking plans of {N} steps for the built-in humanoid, corrected three times, "
+           "played open loop (docstring, --variants).", lines, not args.no_results)
 
 
 def main(argv=None):
@@ -319,11 +399,17 @@ def main(argv=None):
     p.add_argument("--stride", type=float, default=0.6, help="m per two steps")
     p.add_argument("--step", type=float, default=0.55, help="s per step")
     p.add_argument("--steps", type=int, default=6)
+    p.add_argument("--variants", type=int, default=0, help="play this many random plans at once instead")
+    p.add_argument("--peer", type=int, default=32, help="of which MuJoCo plays this many")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     t_wall = time.perf_counter()
     ch = wa.load_character("humanoid")
     q0 = set_down(ch, ch.rest_pose(), 5e-4)[0]
+    if args.variants:
+        return ensemble(args, argv, ch, q0, t_wall)
     plan = Plan(ch, q0, args.stride, args.step, args.steps)
     ss = plan.single_support()
     rows, played = [], {}
@@ -335,7 +421,7 @@ def main(argv=None):
         if iteration in (0, 3):
             played[label] = ([play_in_mujoco(ch, plan, q, r) for r in (1.0, 0.3, 0.1)]
                              + [play_in_mujoco(ch, plan, q, None, c) for c in ("servos", "warpanim")]
-                             + [play_in_warpanim(ch, plan, q)])
+                             + play_in_warpanim(ch, [plan], [q]))
         if iteration < 3:
             plan.correct(plan.zmp_error(q))
     lines = ["| CoM plan | full-body ZMP off the plan in single support: median / 90th percentile (cm) | within 2 cm "
