@@ -149,11 +149,13 @@ def test_point_aims_the_straight_arm_in_the_asked_direction(lib, ch):
 
 def test_standing_balanced_beside_a_gesture_keeps_the_humanoid_up(lib, ch, device):
     """A wave alone topples the humanoid whose legs hold the pose by keys (the arm's swing tips
-    it); with stand on its own track, all stay upright through the wave (CPU run, deterministic)."""
+    it); with stand on its own track, all stay upright through the wave. Both start standing on
+    the ground (set_down, as in benchmarks/capability.py; CPU run, deterministic)."""
+    from warpanim.dynamics import set_down
     up = {}
     for name in ("wave", "stand_and_wave"):
         sim = wa.Simulation(ch, 4, device=device)
-        sim.step(20)
+        sim.set_state(np.repeat(set_down(ch, ch.rest_pose(), 5e-4), 4, 0), np.zeros((4, ch.nv)))
         wa.Scheduler(sim, lib[name]).run(duration=6.0)
         up[name] = int((sim.q[:, 2] > 0.75).sum())
     assert up == {"wave": 0, "stand_and_wave": 4}

@@ -537,9 +537,9 @@ def test_simulation_errors(humanoid, arm, device):
 
 def test_humanoid_muscle_table_is_applied(humanoid):
     t = muscle_table(humanoid)
-    assert t["vmax"][humanoid.dof_index("knee_flex_l")] == 14.0
-    assert t["vmax"][humanoid.dof_index("spine_rot")] == 6.0
-    assert t["vmax"][humanoid.dof_index("knee_rot_l")] == 12.0  # the default section
+    assert t["vmax"][humanoid.dof_index("knee_flex_l")] == 35.0
+    assert t["vmax"][humanoid.dof_index("spine_rot")] == 15.0
+    assert t["vmax"][humanoid.dof_index("knee_rot_l")] == 30.0  # the default section
     np.testing.assert_array_equal(t["peak_neg"], humanoid.strength_neg)
 
 
