@@ -36,7 +36,8 @@ Measured, in the single supports:
 With --variants n: n plans (stride U(0.4, 0.8) m, step U(0.45, 0.65) s, body scale 1; seeded)
 played together in one warpanim simulation of n instances on --device, and the first --peer of
 them in MuJoCo (its contacts at damping ratio 1 through the servos; warpanim's contact and
-tracking), one plan per CPU core: the share that take every step, and the steps taken.
+tracking), one plan per CPU core: the share that take every step, and the steps taken; warpanim
+both open loop and with the lateral feedback of ``play_in_warpanim`` (--lateral kd).
 Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
@@ -54,6 +55,7 @@ import warp as wp
 import warpanim as wa
 from warpanim.dynamics import forward_kinematics, set_down, zmp
 from warpanim.motions.legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
+from warpanim.rotations import qmul
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "tests"))
@@ -281,13 +283,16 @@ def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
     return plan.progress(i, d.qpos[0] - q[0, 0])
 
 
-def play_in_warpanim(ch, plans, qs, device="cpu"):
+def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
     """Play n plans (the same number of steps) with their poses qs [T_i, nq] open loop in one
     warpanim simulation of n instances (its muscles, its contact): at every tick of 10 ms each
     joint is keyed to the poses 20, 40, ..., 160 ms ahead, past the re-interpolation's preview
     (80 ms; past its last key the ideal trajectory is at rest). Each plan is played as a sequence
     of movements, one per phase (the start in double support, then each step's single and
     double support), each single support declaring its swing foot (ElementaryMovement.swing).
+    With lateral = kd (s) > 0, balance feedback: at every tick the stance legs' hip_abd and
+    ankle_inv turn together (the foot stays level) to move the pelvis sideways by -kd times the
+    CoM's sideways velocity off the plan's (m/s), the damping of `stand`'s balance law.
     Returns per plan the 'steps (m)' of Plan.progress where its pelvis dropped below UPRIGHT_Z
     (or the plan ended)."""
     from warpanim.conditions import Elapsed
@@ -298,7 +303,12 @@ def play_in_warpanim(ch, plans, qs, device="cpu"):
     cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints]
     lead = 0.02 * np.arange(1, 9)
     length = max(len(q) for q in qs)
-    Q = np.stack([np.concatenate([q, np.repeat(q[-1:], length - len(q), 0)]) for q in qs])[:, :, cols]
+    full = np.stack([np.concatenate([q, np.repeat(q[-1:], length - len(q), 0)]) for q in qs])
+    Q = full[:, :, cols]
+    if lateral:
+        plan_vy = np.stack([com_velocity(ch, q, rates(q)[0])[:, 1] for q in full])
+        leg = {s: (joints.index(f"hip_abd_{s}"), joints.index(f"ankle_inv_{s}"), SIDE_SIGN[s]) for s in "lr"}
+        reach = plans[0].l1 + plans[0].l2
     T, Tss = np.array([pl.T for pl in plans]), np.array([pl.Tss for pl in plans])
     ends = np.array([pl.t[-1] for pl in plans])
     bounds = [np.zeros(n)] + [plans[0].t0 + k * T + d for k in range(N) for d in (0.0, Tss)] + [ends]
@@ -310,7 +320,9 @@ def play_in_warpanim(ch, plans, qs, device="cpu"):
 
         def __init__(self, j):
             self.name, self.start, self.end = f"phase{j}", bounds[j], bounds[j + 1]
-            self.swing = (("left_foot", "right_foot")[(j - 1) // 2 % 2],) if j % 2 == 1 else ()
+            side = "lr"[(j - 1) // 2 % 2] if j % 2 == 1 else ""
+            self.swing = ({"l": "left_foot", "r": "right_foot"}[side],) if side else ()
+            self.stance = [s for s in "lr" if s != side] if j > 0 else []
 
         def duration(self, params):
             r = np.asarray(params["row"], int)
@@ -320,6 +332,15 @@ def play_in_warpanim(ch, plans, qs, device="cpu"):
             r = np.asarray(params["row"], int)
             i = np.clip(np.round((self.start[r, None] + t[:, None] + lead) / DT).astype(int), 0, length - 1)
             v = Q[r[:, None], i]
+            if lateral and self.stance:
+                g = np.clip(np.round((self.start[r] + t) / DT).astype(int), 0, length - 1)
+                vy = com_velocity(ch, state.q.astype(float), state.qd.astype(float))[:, 1]
+                shift = -lateral * (vy - plan_vy[r, g])  # m, the pelvis sideways
+                v = v.copy()
+                for s in self.stance:
+                    abd, inv, sign = leg[s]
+                    v[:, :, abd] -= (sign * shift / reach)[:, None]
+                    v[:, :, inv] -= (sign * shift / reach)[:, None]
             return {name: (np.broadcast_to(lead, i.shape), v[:, :, c]) for c, name in enumerate(joints)}
 
     phases = [Phase(j) for j in range(len(bounds) - 1)]
@@ -336,6 +357,19 @@ def play_in_warpanim(ch, plans, qs, device="cpu"):
         fell[up & ((q[:, 2] < UPRIGHT_Z) | (sim.status != 0))] = sim.time
     stop = np.minimum(fell, ends)
     return [pl.progress(min(int(stop[i] / DT), len(qs[i]) - 1), advance[i]) for i, pl in enumerate(plans)]
+
+
+def com_velocity(ch, q, qd, eps=1e-3):
+    """The CoM's velocity [n, 3] (m/s) of poses q [n, nq] moving at qd [n, nv] (body scale 1), by
+    a step of eps s along qd."""
+    q2 = q.copy()
+    q2[:, :3] += eps * qd[:, :3]
+    q2[:, 3:7] = qmul(q[:, 3:7], np.concatenate([np.ones((len(q), 1)), 0.5 * eps * qd[:, 3:6]], 1))
+    q2[:, 3:7] /= np.linalg.norm(q2[:, 3:7], axis=1, keepdims=True)
+    q2[:, 7:] += eps * qd[:, 6:]
+    var = np.zeros(len(q), int)
+    c = [centre_of_mass(ch, forward_kinematics(ch, a).astype(float), var) for a in (q, q2)]
+    return (c[1] - c[0]) / eps
 
 
 def corrected(ch, q0, stride, step, steps):
@@ -370,7 +404,8 @@ def ensemble(args, argv, ch, q0, t_wall):
         peer = np.array(pool.map(_peer, range(m))).reshape(m, 2)
     t_peer = time.perf_counter() - t_wall - t_plan
     t0 = time.perf_counter()
-    ours = np.array([int(r.split()[0]) for r in play_in_warpanim(ch, *zip(*plans), device=args.device)])
+    ours = [np.array([int(r.split()[0]) for r in play_in_warpanim(ch, *zip(*plans), args.device, kd)])
+            for kd in (0.0, args.lateral)]
     t_ours = time.perf_counter() - t0
     N = args.steps
 
@@ -378,20 +413,23 @@ def ensemble(args, argv, ch, q0, t_wall):
         if not len(taken):
             return f"| {label} | 0 | - | - |"
         return f"| {label} | {len(taken)} | {100 * np.mean(taken == N):.1f} % | {np.mean(taken):.1f} |"
-    lines = [f"| player | plans | all {N} steps | steps taken (mean) |", "|---|---|---|---|",
-             row(f"warpanim ({args.device})", ours)]
-    for lo, hi in ((0.4, 0.533), (0.533, 0.667), (0.667, 0.8)):
-        sel = (strides >= lo) & (strides <= hi)
-        lines.append(row(f"warpanim, stride {lo:.2f} to {hi:.2f} m", ours[sel]))
-    lines += [row("warpanim, the peer's plans", ours[:m]), row("MuJoCo, its contacts (ratio 1), servos", peer[:, 0]),
-              row("MuJoCo, warpanim's contact and tracking", peer[:, 1]), "",
+    lines = [f"| player | plans | all {N} steps | steps taken (mean) |", "|---|---|---|---|"]
+    for kd, taken in zip((0.0, args.lateral), ours):
+        who = f"warpanim ({args.device}), " + (f"lateral feedback kd {kd:g} s" if kd else "open loop")
+        lines.append(row(who, taken))
+        for lo, hi in ((0.4, 0.533), (0.533, 0.667), (0.667, 0.8)):
+            sel = (strides >= lo) & (strides <= hi)
+            lines.append(row(f"{who}, stride {lo:.2f} to {hi:.2f} m", taken[sel]))
+        lines.append(row(f"{who}, the peer's plans", taken[:m]))
+    lines += [row("MuJoCo, its contacts (ratio 1), servos, open loop", peer[:, 0]),
+              row("MuJoCo, warpanim's contact and tracking, open loop", peer[:, 1]), "",
               f"Wall time: {time.perf_counter() - t_wall:.0f} s (plans {t_plan:.0f} s, peer {t_peer:.0f} s, "
               f"warpanim {t_ours:.0f} s)."]
     dev = wp.get_device(args.device)
     report("walk plan ensemble", f"{dev.name if dev.is_cuda else 'CPU (1 thread)'}, peer on {multiprocessing.cpu_count()} "
            "CPU cores", "walk_plan.py", argv,
            f"{args.variants} point-mass walking plans of {N} steps for the built-in humanoid, corrected three times, "
-           "played open loop (docstring, --variants).", lines, not args.no_results)
+           "played open loop and with lateral feedback (docstring, --variants).", lines, not args.no_results)
 
 
 def main(argv=None):
@@ -403,6 +441,7 @@ def main(argv=None):
     p.add_argument("--peer", type=int, default=32, help="of which MuJoCo plays this many")
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--lateral", type=float, default=0.3, help="kd (s) of the lateral feedback, beside open loop")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     t_wall = time.perf_counter()
