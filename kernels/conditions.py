@@ -53,6 +53,8 @@ class Slots:
     leaf: wp.array3d(dtype=wp.vec2)  # [N, T, L] (centre, radius) in rad or m, or (at_least, at_most) in steps
     latch: wp.array2d(dtype=int)  # [N, T] kind + 4 x the step count at which it latched; kind 0 running,
     #                                        1 final held, 2 intermediate failed, 3 initial failed
+    lift: wp.array3d(dtype=int)  # [N, T, nsp] 1 where it lifts the support point now: its node's Programs.lift
+    #                              from its start, changed by a feedback movement whose swing alternates
 
 
 @wp.func
@@ -147,9 +149,10 @@ def check_conditions(pr: Programs, sl: Slots, m: Model, i: int, which: int, nste
 
 
 @wp.kernel
-def set_slots_kernel(sl: Slots, nstep: wp.array(dtype=int), ints: wp.array(dtype=int), leaf: wp.array2d(dtype=wp.vec2)):
-    """Give n (instance, slot) pairs their node (-1: none), started now, unlatched; ints: n
-    instances, n slots, n nodes; leaf [n, L] the node's leaf numbers."""
+def set_slots_kernel(sl: Slots, pr: Programs, nstep: wp.array(dtype=int), ints: wp.array(dtype=int),
+                     leaf: wp.array2d(dtype=wp.vec2)):
+    """Give n (instance, slot) pairs their node (-1: none), started now, unlatched, lifting what
+    the node lifts; ints: n instances, n slots, n nodes; leaf [n, L] the node's leaf numbers."""
     r = wp.tid()
     n = leaf.shape[0]
     i = ints[r]
@@ -161,3 +164,12 @@ def set_slots_kernel(sl: Slots, nstep: wp.array(dtype=int), ints: wp.array(dtype
     sl.latch[i, s] = 0
     for j in range(leaf.shape[1]):
         sl.leaf[i, s, j] = leaf[r, j]
+    for p in range(sl.lift.shape[2]):
+        sl.lift[i, s, p] = wp.where(node >= 0, pr.lift[wp.max(node, 0), p], 0)
+
+
+@wp.kernel
+def set_lift_kernel(sl: Slots, rows: wp.array(dtype=int), slot: int, lift: wp.array2d(dtype=int)):
+    """The support points [n, nsp] that the movement on track ``slot`` of instances ``rows`` lifts now."""
+    r, p = wp.tid()
+    sl.lift[rows[r], slot, p] = lift[r, p]

@@ -397,6 +397,22 @@ def hybrid(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d
 
 
 @wp.kernel
+def centre_of_mass_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array2d(dtype=float)):
+    """out [N, 3]: the centre of mass of all bodies, world, m (MuJoCo's subtree_com of the world)."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    v = i % m.nvariant
+    c = wp.vec3(0.0)
+    total = float(0.0)
+    for b in range(1, m.nbody):
+        c += m.body_mass[v, b] * d.xipos[b, i]
+        total += m.body_mass[v, b]
+    c = c / wp.max(total, 1e-12)
+    for k in range(3):
+        out[i, k] = c[k]
+
+
+@wp.kernel
 def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
     """out [N, nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
     i = wp.tid()
@@ -512,8 +528,9 @@ def make_model(ch, device) -> Model:
     return m
 
 
-def make_data(m: Model, n: int, device) -> Data:
-    """Scratch for a batch of n instances, indexed [element, instance].
+def make_data(m: Model, n: int, device, zeroed: bool = True) -> Data:
+    """Scratch for a batch of n instances, indexed [element, instance]; zeroed False leaves it
+    uninitialised, for kernels that write what they read (forward_kinematics_kernel).
 
     On CUDA the memory is element-major (a warp's threads read consecutive addresses); on the
     CPU, where one thread walks the instances in turn, it is instance-major (each instance's
@@ -521,12 +538,13 @@ def make_data(m: Model, n: int, device) -> Data:
     """
     nb, nv, nnz = m.nbody, m.nv, m.m_col.shape[0]
     cuda = wp.get_device(device).is_cuda
+    alloc = wp.zeros if zeroed else wp.empty
 
     def z(rows, dt):
         rows = max(rows, 1)
         if cuda:
-            return wp.zeros((rows, n), dtype=dt, device=device)
-        return wp.zeros((n, rows), dtype=dt, device=device).transpose()
+            return alloc((rows, n), dtype=dt, device=device)
+        return alloc((n, rows), dtype=dt, device=device).transpose()
 
     d = Data()
     d.xpos, d.xquat, d.xipos, d.xorigin = z(nb, wp.vec3), z(nb, wp.quat), z(nb, wp.vec3), z(nb, wp.vec3)

@@ -130,7 +130,7 @@ def sense_kernel(m: Model, c: Contact, st: State, d: Data):
 
 
 @wp.func
-def expected_forces(pr: Programs, sl: Slots, m: Model, st: State, i: int):
+def expected_forces(sl: Slots, m: Model, st: State, i: int):
     """st.xfrc_id of instance i: st.xfrc less the contact on the support points that a running
     movement (its final condition not yet held) lifts."""
     for b in range(st.xfrc.shape[1]):
@@ -140,7 +140,7 @@ def expected_forces(pr: Programs, sl: Slots, m: Model, st: State, i: int):
         lifted = int(0)
         for slot in range(sl.node.shape[1]):
             n = sl.node[i, slot]
-            if n >= 0 and sl.latch[i, slot] == 0 and pr.lift[n, s] != 0:
+            if n >= 0 and sl.latch[i, slot] == 0 and sl.lift[i, slot, s] != 0:
                 lifted = 1
         if lifted != 0:
             b = m.sp_body[s] - 1
@@ -177,7 +177,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
     # 3. hybrid inverse dynamics with the commanded accelerations against the expected external
     # forces (also the composite inertias, which step 5 reuses: the configuration does not change
     # in between)
-    expected_forces(pr, sl, m, st, i)
+    expected_forces(sl, m, st, i)
     hybrid(m, d, i, st.q, st.qd, st.qdd_cmd, st.xfrc_id, 1, st.need)
     # 4. muscles
     v = i % m.nvariant

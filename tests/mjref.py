@@ -37,10 +37,10 @@ def random_states(ch, n, rng, spread=0.6, speed=2.0):
 
 
 def mj_eval(m, q, qd=None, qdd=None, xfrc=None, tau=None):
-    """MuJoCo per instance, stacked: M, xpos, xquat (world excluded), qacc for the applied
-    forces tau (zero if None), and qfrc_inverse where qdd is given."""
+    """MuJoCo per instance, stacked: M, xpos, xquat (world excluded), com (of all bodies), qacc for
+    the applied forces tau (zero if None), and qfrc_inverse where qdd is given."""
     d = mujoco.MjData(m)
-    out = {k: [] for k in ("M", "xpos", "xquat", "qacc", "qfrc_inverse")}
+    out = {k: [] for k in ("M", "xpos", "xquat", "com", "qacc", "qfrc_inverse")}
     for i in range(len(q)):
         mujoco.mj_resetData(m, d)
         d.qpos[:] = q[i]
@@ -53,6 +53,7 @@ def mj_eval(m, q, qd=None, qdd=None, xfrc=None, tau=None):
         out["M"].append(M)
         out["xpos"].append(d.xpos[1:].copy())
         out["xquat"].append(d.xquat[1:].copy())
+        out["com"].append(d.subtree_com[0].copy())
         out["qacc"].append(d.qacc.copy())
         if qdd is not None:
             d.qacc[:] = qdd[i]

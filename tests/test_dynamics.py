@@ -97,6 +97,13 @@ def test_forward_kinematics_matches_mj_kinematics(model, rng, device):
     assert np.abs(np.abs(np.sum(x[..., 3:] * ref["xquat"], axis=-1)) - 1).max() < 1e-5
 
 
+def test_centre_of_mass_matches_mujoco_subtree_com(model, rng, device):
+    q, _, _ = random_states(model, N, rng)
+    c = wa.dynamics.centre_of_mass(model, q, device=device)
+    assert c.shape == (N, 3)
+    np.testing.assert_allclose(c, mj_eval(reference_model(model), q)["com"], atol=1e-5)
+
+
 def test_external_forces_match_xfrc_applied(model, rng, device):
     q, qd, qdd = random_states(model, N, rng)
     xfrc = rng.normal(scale=20.0, size=(N, model.nbody, 6))
@@ -145,7 +152,7 @@ def test_variants_match_mujoco_with_scaled_model(humanoid, rng, device):
     q, qd, qdd = random_states(ch, 6, rng)
     tau = wa.dynamics.inverse_dynamics(ch, q, qd, qdd, device=device)
     M = wa.dynamics.mass_matrix(ch, q, device=device)
-    np.testing.assert_allclose(ch.strength_pos[2], 2 * humanoid.strength_pos[0])
+    np.testing.assert_allclose(ch.strength_pos[2], 2 * 1.15 ** 3 * humanoid.strength_pos[0], rtol=1e-6)  # s^3 x strength
     for i in range(6):
         v = i % 3
         m = mujoco.MjModel.from_xml_path(humanoid.source)

@@ -237,6 +237,10 @@ def test_parameter_merging_grouping_and_defaults(arm):
     a, b = Swing("a"), Swing("b", dof="elbow")
     c = wa.CompoundMovement("c", [[a], [b]], merge={"time": ["a.time", "b.time"]}, defaults={"time": 0.7})
     assert set(c.param_dict) == {"time", "a.angle", "b.angle"} and c.param_dict["time"].default == 0.7
+    renamed = wa.CompoundMovement("r", [[a]], merge={"t": ["a.time"]})  # one name: a new name for it
+    assert set(renamed.param_dict) == {"t", "a.angle"}
+    with pytest.raises(wa.ParamError, match="merge 't' needs a list of parameters"):
+        wa.CompoundMovement("bad", [[a]], merge={"t": []})
     g = wa.CompoundMovement("g", [[a], [b]], group={"arms": ["a", "b"]})
     assert set(g.param_dict) == {"arms.angle", "arms.time"}
     values = g.node_params({k: p.resolve(0.3, 2) for k, p in g.param_dict.items()}, 2)

@@ -329,6 +329,43 @@ def test_inverse_dynamics_leaves_out_the_contact_a_movement_lifts(humanoid, devi
     assert lifted == [True] * 3 + [False] * 3
 
 
+def test_a_movement_whose_swing_alternates_says_what_it_lifts(humanoid, device):
+    """A feedback movement that swings its two feet in turn (``lifted``) lifts, at each tick, the
+    support points of the group it names then; it keeps a per-instance tick count between ticks
+    (MovementState.keep / kept). A mask of the wrong shape is a clear error."""
+    from warpanim.conditions import Elapsed
+
+    class Alternate(wa.ElementaryMovement):
+        name, dofs, swing, feedback = "alternate", ("hip_flex_l",), ("left_foot", "right_foot"), True
+        final = Elapsed(at_least=0.05)
+        shape, ticks = None, 0
+
+        def keys(self, t, state, params):
+            self.ticks += int(t[0] > 0)
+            state.keep("ticks", state.kept("ticks") + 1 if t[0] > 0 else np.zeros(len(t), int))
+            return {"hip_flex_l": (np.array([0.1]), state.p("hip_flex_l")[:, None])}
+
+        def lifted(self, t, state, params):
+            mask = np.stack([t < 0.01, t >= 0.01], 1)
+            return mask if self.shape is None else mask[:, :self.shape]
+
+    left, right = humanoid.support_group("left_foot"), humanoid.support_group("right_foot")
+    sim = wa.Simulation(humanoid, 2, device=device)
+    move = Alternate()
+    sched = wa.Scheduler(sim, move, tick=0.005)
+    seen = []
+    for _ in range(4):
+        sched.run(duration=0.005)
+        lift = sched._sl.lift.numpy()[:, 0]
+        seen.append((bool(lift[:, left].all()), bool(lift[:, right].all()), int(lift.sum())))
+    assert seen == [(True, False, 2 * len(left)), (False, True, 2 * len(right)), (False, True, 2 * len(right)),
+                    (False, True, 2 * len(right))]
+    assert move.ticks > 2 and list(sched._memo[0]["ticks"]) == [move.ticks] * 2
+    move.shape = 1
+    with pytest.raises(wa.MovementError, match=r"lifted\(\) must return \[2, 2\] \(instances, swing groups"):
+        wa.Scheduler(wa.Simulation(humanoid, 2, device=device), move).run(duration=0.01)
+
+
 def test_read_outs_are_copies(humanoid, device):
     """A state read before a step keeps its values (on the CPU, warp's numpy() is a view)."""
     sim = wa.Simulation(humanoid, 1, device=device)

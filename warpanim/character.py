@@ -320,8 +320,11 @@ class Character:
         """A character with V variants, V the common length of the given per-variant arrays.
 
         body_scale s scales every length (segment, joint anchor, contact point) by s and, at
-        equal density, masses by s^3 and inertias by s^5; mass_scale scales masses and inertias;
-        strength_scale scales muscle strength. Each is a scalar or an array of shape [V].
+        equal density, masses by s^3 and inertias by s^5, and muscle strength (joint torque) by
+        s^3: a muscle's force grows with its cross-section (s^2), its moment arm with s. (Gravity's
+        torques grow by s^4, so a larger body is still a little weaker for its weight, as people
+        are.) mass_scale scales masses and inertias; strength_scale scales muscle strength on top.
+        Each is a scalar or an array of shape [V].
         """
         arrays = [np.atleast_1d(np.asarray(a, float)) for a in (body_scale, mass_scale, strength_scale)
                   if a is not None]
@@ -340,8 +343,8 @@ class Character:
             body_mass=_frozen(base(self.body_mass) * (s**3 * ms)[:, None]),
             body_inertia=_frozen(base(self.body_inertia) * (s**5 * ms)[:, None, None]),
             jnt_pos=_frozen(base(self.jnt_pos) * s[:, None, None]),
-            strength_pos=_frozen(base(self.strength_pos) * ss[:, None]),
-            strength_neg=_frozen(base(self.strength_neg) * ss[:, None]),
+            strength_pos=_frozen(base(self.strength_pos) * (s**3 * ss)[:, None]),
+            strength_neg=_frozen(base(self.strength_neg) * (s**3 * ss)[:, None]),
             support_pos=_frozen(base(self.support_pos) * s[:, None, None]),
             support_radius=_frozen(base(self.support_radius) * s[:, None]),
             body_scale=_frozen(base(self.body_scale) * s),

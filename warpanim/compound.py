@@ -15,7 +15,7 @@ have ended.
 Parameters: part ``L``'s parameter ``p`` is the compound's ``L.p``; ``Part(m, params={p: v})``
 fixes it instead. ``group={"arms": [L1, L2]}`` sets the equally named, equally typed
 parameters of several parts together as ``arms.p``; ``merge={"time": ["a.time", "b.time"]}``
-puts any equally typed parameters under one name (domain: the intersection; default: the
+puts any equally typed parameters under one name (one alone: a new name for it; domain: the intersection; default: the
 first's). ``defaults={"time": 0.8}`` changes a default. Every parameter keeps a default.
 
 Checked when built: two parts that drive the same DOF and are not ordered by the tracks and
@@ -260,8 +260,9 @@ class CompoundMovement:
 
     def _merge(self, merge: dict):
         for new, names in merge.items():
-            if not isinstance(names, (list, tuple)) or len(names) < 2:
-                raise ParamError(f"compound '{self.name}': merge '{new}' needs a list of at least two parameters")
+            if not isinstance(names, (list, tuple)) or not names:
+                raise ParamError(f"compound '{self.name}': merge '{new}' needs a list of parameters (one: a new "
+                                 "name for it)")
             if new in self._params and new not in names:
                 raise ParamError(f"compound '{self.name}': merge '{new}': the name is taken")
             self._combine(new, list(names), f"merge '{new}'")

@@ -37,14 +37,14 @@ def _batch(name: str, a, width, n=None) -> np.ndarray:
 class _Batch:
     """One call: the device, the model on it, scratch for N instances and the uploaded inputs."""
 
-    def __init__(self, ch: Character, q, device):
+    def __init__(self, ch: Character, q, device, zeroed=True):
         if not isinstance(ch, Character):
             raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
         self.ch, self.dev = ch, resolve_device(device)
         q = _batch("q", q, ch.nq)
         self.n = q.shape[0]
         self.m = ch.device_model(self.dev)
-        self.d = K.make_data(self.m, self.n, self.dev)
+        self.d = K.make_data(self.m, self.n, self.dev, zeroed)
         self.q = wp.array(q, dtype=float, device=self.dev)
 
     def vec(self, name, a):
@@ -131,10 +131,18 @@ def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[
 
 def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     """World pose [N, nbody, 7] of each body (world excluded, MuJoCo's order): xyz (m), quaternion wxyz."""
-    b = _Batch(ch, q, device)
+    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
     x = b.out(ch.nbody, 7)
     b.launch(K.forward_kinematics_kernel, x)
     return x.numpy()
+
+
+def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
+    """The centre of mass [N, 3] (m, world) of all bodies of each instance at q [N, nq]."""
+    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    c = b.out(3)
+    b.launch(K.centre_of_mass_kernel, c)
+    return c.numpy()
 
 
 def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device=None) -> np.ndarray:

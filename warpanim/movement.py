@@ -36,6 +36,9 @@ condition holds, the inverse dynamics leaves the contact on them out (kernels/st
 a swing foot that scuffs the ground is deflected by it, where the muscles would otherwise
 drive it through the ground with up to their full strength and lift the body. The contact
 still acts on the motion. Movements without ``swing`` (the default) expect every contact.
+A movement whose swing changes while it runs (a walk: left foot, then right) says at its
+start and at every feedback tick which of its swing groups it lifts now: ``lifted(t, state,
+params)`` returns [n, len(swing)] bool (None, the default: all of them).
 
 Movements written as TOML files are loaded by ``warpanim.load_movement`` (movement_file.py).
 """
@@ -57,11 +60,30 @@ class MovementError(ValueError):
 class MovementState:
     """The state of the n instances a movement is computed for: q [n, nq], qd [n, nv],
     support [n, nsp] (bool), time [n] (s), rows [n] (their instance numbers, so that
-    ``character`` is each one's own variant); ``p(dof)`` and ``v(dof)`` read one DOF [n]."""
+    ``character`` is each one's own variant); ``p(dof)`` and ``v(dof)`` read one DOF [n].
+    A feedback movement keeps per-instance values from one tick to the next with ``keep(name,
+    values)`` and reads them back with ``kept(name)`` (held per movement and Scheduler)."""
 
-    def __init__(self, ch, q, qd, support, time, rows=None):
+    def __init__(self, ch, q, qd, support, time, rows=None, memo=None):
         self.ch, self.q, self.qd, self.support, self.time = ch, q, qd, support, time
         self.rows = np.arange(len(q)) if rows is None else np.asarray(rows)
+        self.memo = {} if memo is None else memo
+
+    def keep(self, name: str, values) -> None:
+        """Keep values [n, ...] of these instances under ``name`` for later ticks."""
+        values = np.asarray(values)
+        store = self.memo.get(name)
+        size = int(self.rows.max()) + 1 if len(self.rows) else 0
+        if store is None or len(store) < size or store.shape[1:] != values.shape[1:]:
+            grown = np.zeros((max(size, 0 if store is None else len(store)),) + values.shape[1:], values.dtype)
+            if store is not None and store.shape[1:] == values.shape[1:]:
+                grown[:len(store)] = store
+            store = self.memo[name] = grown
+        store[self.rows] = values
+
+    def kept(self, name: str) -> np.ndarray:
+        """The values [n, ...] kept under ``name`` for these instances."""
+        return self.memo[name][self.rows]
 
     @property
     def character(self):
@@ -117,6 +139,10 @@ class ElementaryMovement:
 
     def keys(self, t: np.ndarray, state: MovementState, params: dict) -> dict:
         raise NotImplementedError(f"movement '{self.name}' does not define keys()")
+
+    def lifted(self, t: np.ndarray, state: MovementState, params: dict):
+        """Which swing groups [n, len(swing)] (bool) the movement lifts now; None: all of them."""
+        return None
 
     def check(self, ch):
         """Errors in the declaration against character ch (DOFs, parameter names)."""

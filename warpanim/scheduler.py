@@ -28,7 +28,7 @@ import warp as wp
 
 from .compound import as_compound
 from .conditions import Elapsed, compile_condition, leaf_values
-from .kernels.conditions import Programs, Slots, set_slots_kernel
+from .kernels.conditions import Programs, Slots, set_lift_kernel, set_slots_kernel
 from .movement import MovementError, MovementState
 from .params import resolve_params
 
@@ -65,7 +65,9 @@ class Scheduler:
         self.status = np.zeros(N, np.int8)
         self.slot_node = np.full((N, c.ntracks), -1, np.int32)
         self._fail_initial = np.zeros(N, bool)
+        self._memo = [{} for _ in c.nodes]  # per node: what its feedback movement keeps across ticks (MovementState.memo)
         self._writes = []  # slot writes of the current tick
+        self._lifts = []  # and writes of what feedback movements lift
         self._events = []
         self._deps = [([(a, g) for a, b2, g in c.after_end if b2 == b], [(a, d) for a, b2, d in c.after_start if b2 == b])
                       for b in range(nn)]
@@ -113,7 +115,8 @@ class Scheduler:
         sl.node = wp.full((N, T), -1, dtype=int, device=dev)
         sl.start, sl.fresh, sl.latch = (wp.zeros((N, T), dtype=int, device=dev) for _ in range(3))
         sl.leaf = wp.zeros((N, T, L), dtype=wp.vec2, device=dev)
-        self._L, self._sl = L, sl
+        sl.lift = wp.zeros((N, T, lift.shape[1]), dtype=int, device=dev)
+        self._L, self._sl, self._pr = L, sl, pr
         self._latch_host = wp.empty((N, T), dtype=int, device="cpu", pinned=wp.get_device(dev).is_cuda)
         self._status_host = wp.empty(N, dtype=int, device="cpu", pinned=wp.get_device(dev).is_cuda)
         sim.attach_movements(pr, sl)
@@ -175,6 +178,11 @@ class Scheduler:
                 self._log(finished, now, -1, "done")
         self._feedback(now)
         self._flush_slots()
+        for rows, slot, pts in self._lifts:
+            wp.launch(set_lift_kernel, dim=pts.shape, device=self.sim.device, inputs=[
+                self._sl, wp.array(rows.astype(np.int32), dtype=int, device=self.sim.device), slot,
+                wp.array(pts, dtype=int, device=self.sim.device)])
+        self._lifts = []
 
     def _update_due(self, rows, nodes, now):
         """Recompute the due step of the nodes that depend on ``nodes``, for ``rows``; rows with
@@ -224,8 +232,10 @@ class Scheduler:
         node = self.movement.nodes[b]
         m, n = node.movement, len(rows)
         params = {k: v[rows] for k, v in self.node_params[b].items()}
-        keys = self._keys(node, np.zeros(n), MovementState(self.ch, q, qd, support, time, rows), params)
+        state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b])
+        keys = self._keys(node, np.zeros(n), state, params)
         self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
+        self._lift(node, np.zeros(n), state, params)
         if m.limp:
             self.sim.relax(m.limp, rows, q, time)
         env = dict(params, duration=np.asarray(m.duration(params), float))
@@ -264,8 +274,30 @@ class Scheduler:
             q, qd, support, time = self.sim.rows_state(rows)
             params = {k: v[rows] for k, v in self.node_params[b].items()}
             t = (now - self.start_step[rows, b]) * self.sim.dt
-            keys = self._keys(node, t, MovementState(self.ch, q, qd, support, time, rows), params)
+            state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b])
+            keys = self._keys(node, t, state, params)
             self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
+            self._lift(node, t, state, params)
+
+    def _lift(self, node, t, state, params):
+        """Queue what a movement whose swing alternates (``lifted``) lifts now."""
+        m = node.movement
+        if not m.swing:
+            return
+        try:
+            mask = m.lifted(t, state, params)
+        except Exception as e:
+            raise MovementError(f"movement '{node.path}': lifted() failed: {type(e).__name__}: {e}") from e
+        if mask is None:
+            return
+        mask, n = np.asarray(mask, bool), len(state.rows)
+        if mask.shape != (n, len(m.swing)):
+            raise MovementError(f"movement '{node.path}': lifted() must return [{n}, {len(m.swing)}] "
+                                f"(instances, swing groups {list(m.swing)}), got {list(mask.shape)}")
+        pts = np.zeros((n, self._sl.lift.shape[2]), np.int32)
+        for j, g in enumerate(m.swing):
+            pts[:, self.ch.support_group(g)] |= mask[:, j:j + 1]
+        self._lifts.append((state.rows, node.slot, pts))
 
     def _clear(self, rows, slots):
         self._set_slots(rows, slots, np.full(len(rows), -1), np.zeros((len(rows), self._L, 2)))
@@ -288,7 +320,7 @@ class Scheduler:
         dev = self.sim.device
         ints = np.concatenate([rows[keep], slots[keep], nodes[keep]]).astype(np.int32)
         wp.launch(set_slots_kernel, dim=len(keep), device=dev, inputs=[
-            self._sl, self.sim._st.nstep, wp.array(ints, dtype=int, device=dev),
+            self._sl, self._pr, self.sim._st.nstep, wp.array(ints, dtype=int, device=dev),
             wp.array(leaf[keep], dtype=wp.vec2, device=dev)])
 
     # ----------------------------------------------------------------------------- events

@@ -421,6 +421,6 @@ def empty_plan(n: int, device) -> tuple[Programs, Slots]:
     sl = Slots()
     sl.node = wp.full((n, 1), -1, dtype=int, device=device)
     sl.start, sl.fresh, sl.latch = z((n, 1)), z((n, 1)), z((n, 1))
-    sl.leaf = z((n, 1, 1), wp.vec2)
+    sl.leaf, sl.lift = z((n, 1, 1), wp.vec2), z((n, 1, 1))
     return pr, sl
 
