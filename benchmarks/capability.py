@@ -8,13 +8,15 @@
   the ground), run the library's
   ``stand`` for --stance-s (60) s; the share upright (pelvis above 0.75 m, not failed) after each
   time. Peer in the same run: the standing pose held by keys alone.
-* walk: N variants, stride U(0.4, 0.8) m, step time U(0.45, 0.65) s, body scale U(0.85, 1.15),
-  walk_start, walk_cycle repeated, walk_stop, toward +x: the share that get 30 m ahead, and the
-  distance they reach (median, 90th percentile).
-* push: during the walk, after its first cycle, a 0.2 s push at the torso's CoM, 8 directions
-  x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a push, the baseline): the share
-  upright 3 s after the push starts at 350 N, and per direction the largest force whose pushes
-  all instances survive.
+* walk: N variants, stride U(0.4, 0.8) m per two steps, step time U(0.45, 0.65) s, body scale
+  U(0.85, 1.15), set down on the ground, the library's walk_steps (``walk`` with balance and
+  heading feedback for enough steps to pass --distance (30) m, then ``stand``), toward +x: the
+  share that get 30 m ahead upright, and how far they get (median, 10th percentile, least).
+  Peer in the same run: the key-only gait movements (walk_start, walk_cycle, walk_stop).
+* push: during a walk of 12 steps, in its third gait cycle (steps 4 and 5), a 0.2 s push at
+  the torso's CoM, 8 directions x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a
+  push, the baseline): the share upright 3 s after the push starts, and per direction the
+  largest force whose pushes all instances survive.
 * compliance: over every step of every instance of the stance and walk runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
@@ -38,6 +40,8 @@ from warpanim._warp import resolve_device
 from warpanim.compound import CompoundMovement
 from warpanim.dynamics import set_down
 from warpanim.motions import library
+from warpanim.motions.gait import SHIFT
+from warpanim.motions.walk import SETTLE
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -48,6 +52,7 @@ PHASES = 4
 FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
+WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step
 
 
 def upright(sim):
@@ -97,44 +102,56 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     return np.array(share)
 
 
-def walk_setup(n, dev, cycles, seed=1, outcomes=False):
-    """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed)."""
+def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False):
+    """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed),
+    set down on the ground, walking ``steps(stride)`` steps: the library's walk_steps (walk, then
+    stand), or (keys_only) its key-only gait movements: walk_start, walk_cycle repeated, walk_stop."""
     lib = library()
     rng = np.random.default_rng(seed)
     stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
-    parts = [lib["walk_start"]] + [lib["walk_cycle"]] * cycles + [lib["walk_stop"]]
-    labels = ["walk_start"] + ["walk_cycle"] + [f"walk_cycle#{k}" for k in range(2, cycles + 1)] + ["walk_stop"]
-    walk = CompoundMovement("walk_far", [parts], merge={p: [f"{lab}.{p}" for lab in labels] for p in ("stride", "step")})
     ch = wa.load_character("humanoid").with_variants(body_scale=scale)
     sim = wa.Simulation(ch, n, device=dev, outcomes=outcomes)
-    return sim, wa.Scheduler(sim, walk, params={"stride": stride, "step": step}), step
+    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    if keys_only:
+        cycles = int(np.ceil(steps(stride).max() / 2))
+        parts = [lib["walk_start"]] + [lib["walk_cycle"]] * cycles + [lib["walk_stop"]]
+        labels = ["walk_start"] + ["walk_cycle"] + [f"walk_cycle#{k}" for k in range(2, cycles + 1)] + ["walk_stop"]
+        gait = CompoundMovement("walk_keys", [parts], merge={p: [f"{lab}.{p}" for lab in labels] for p in ("stride", "step")})
+        # walk_cycle's stride is one step's length, at least 0.3 m
+        return sim, wa.Scheduler(sim, gait, params={"stride": np.maximum(stride / 2, 0.3), "step": step}, tick=0.01), step
+    params = {"steps": steps(stride), "stride": stride, "step": step}
+    return sim, wa.Scheduler(sim, lib["walk_steps"], params=params, tick=0.01), step
 
 
-def walk(n, dev, distance, comp=None):
-    cycles = int(np.ceil(distance / (2 * 0.4)))
-    sim, sched, step = walk_setup(n, dev, cycles, outcomes=comp is not None)
-    x0, best, t = sim.q[:, 0].copy(), np.zeros(n), 0.0
-    total = (2 * cycles + 2) * step.max() + 1.0
+def walk(n, dev, distance, comp=None, keys_only=False):
+    """Whether each of n variants got ``distance`` m ahead upright, and how far it got (m)."""
+    steps = lambda stride: np.ceil(distance / (stride / 2)).astype(int) + 2  # noqa: E731 (the last step closes)
+    sim, sched, step = walk_setup(n, dev, steps, outcomes=comp is not None, keys_only=keys_only)
+    x0, best, t0 = sim.q[:, 0].copy(), np.zeros(n), time.perf_counter()
     arrived = np.zeros(n, bool)
-    while t < total and not np.all(sched.status != 0):
-        sched.run(duration=0.5)
-        t += 0.5
+    while sched.running.any():
+        sched.run(duration=1.0)
         d = sim.q[:, 0] - x0
         arrived |= upright(sim) & (d >= distance)
-        best = np.maximum(best, np.where(sim.status == 0, d, best))
+        best = np.maximum(best, np.where(upright(sim), d, best))
+        if int(sim.time) % 10 == 0:
+            print(f"  walk{' (keys only)' if keys_only else ''}: {sim.time:.0f} s simulated, "
+                  f"{time.perf_counter() - t0:.0f} s wall, {100 * arrived.mean():.1f} % arrived, "
+                  f"{100 * sched.running.mean():.1f} % walking", flush=True)
     if comp is not None:
         comp.see(sim)
     return arrived, best
 
 
 def push(n_phase, dev, force):
-    """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk."""
+    """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
+    (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5)."""
     n = DIRECTIONS * PHASES * n_phase
-    sim, sched, step = walk_setup(n, dev, 6)
+    sim, sched, step = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
     ph = np.tile(np.repeat(np.arange(PHASES), n_phase), DIRECTIONS)
     ang = 2 * np.pi * d / DIRECTIONS
-    start = 3 * step + ph / PHASES * 2 * step  # after walk_start and the first cycle (2 steps)
+    start = WALK_T0 + (4 + 2 * ph / PHASES) * step
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     sched.run(duration=float(start.max() + AFTER_S))
@@ -170,13 +187,17 @@ def main(argv=None):
                 print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)  # a row as soon as it is measured
             plots.setdefault("stance", []).append((sigma, fb, keys))
     if "walk" in only:
-        arrived, best = walk(n, dev, args.distance, comp)
-        lines += ["", f"Walking {args.distance:g} m, {n:,} variants (stride 0.4-0.8 m, step 0.45-0.65 s, body scale "
-                  "0.85-1.15): ", "", "| arrived | median distance (m) | 90th percentile (m) | farthest (m) |",
-                  "|---|---|---|---|",
-                  f"| {100 * arrived.mean():.1f} % | {np.median(best):.2f} | {np.percentile(best, 90):.2f} | "
-                  f"{best.max():.2f} |"]
-        plots["walk"] = best
+        lines += ["", f"Walking {args.distance:g} m on flat ground, {n:,} variants (stride U(0.4, 0.8) m per two steps, "
+                  "step U(0.45, 0.65) s, body scale U(0.85, 1.15)): ", "",
+                  "| controller | arrived | median distance (m) | 10th percentile (m) | least (m) |", "|---|---|---|---|---|"]
+        for label, keys_only in (("library `walk_steps` (walk with feedback, then stand)", False),
+                                 ("key-only gait: walk_start, walk_cycle, walk_stop (peer)", True)):
+            arrived, best = walk(n, dev, args.distance, None if keys_only else comp, keys_only)
+            lines.append(f"| {label} | {100 * arrived.mean():.1f} % | {np.median(best):.2f} | "
+                         f"{np.percentile(best, 10):.2f} | {best.min():.2f} |")
+            print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+            if not keys_only:
+                plots["walk"] = best
     if "push" in only:
         per = max(1, n // (DIRECTIONS * PHASES))
         shares = {f: push(per, dev, f) for f in FORCES}

@@ -3,16 +3,9 @@
     python benchmarks/walk_plan.py [--stride 0.6] [--step 0.55] [--steps 6]
     python benchmarks/walk_plan.py --variants 256 --steps 12 [--peer 32] [--device cuda:0]
 
-The plan (one humanoid, body scale 1): footsteps left first, ``stride`` m per two steps; the ZMP
-at the stance sole's middle in single support and moving linearly in double support (25 % of
-each ``step``); the CoM of the linear inverted pendulum over that ZMP (the divergent component
-by backward recursion, the CoM integrated forward from rest). Its poses: the legs by the
-closed-form IK of motions/legs.py with the pelvis upright and placed so that the whole body's CoM
-is on the plan, a stance foot that the straight leg cannot reach rolled about its toe edge (heel
-off), the swing foot on a quintic from where and how fast it left the ground (still rolled) to
-its footfall at rest, 5 cm high at mid-swing, unrolling as it goes. (The swing used to start
-from the foot's flat position at rest: the ankle jumped at every lift-off, and the knee's
-velocity with it, by up to 12 rad/s in one grid step.)
+The plan (one humanoid, body scale 1) is the library walk's (motions/gait.py): footsteps left
+first, ``stride`` m per two steps, a linear-inverted-pendulum CoM over a ZMP at the stance sole,
+full-body poses by the closed-form leg IK with the whole body's CoM on the plan.
 
 Measured, in the single supports:
 * how far the full-body ZMP of those poses (``wa.dynamics.zmp``, velocities and accelerations
@@ -53,9 +46,9 @@ import numpy as np
 import warp as wp
 
 import warpanim as wa
-from warpanim.dynamics import forward_kinematics, set_down, zmp
-from warpanim.motions.legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
-from warpanim.rotations import qmul
+from warpanim.dynamics import set_down
+from warpanim.motions.gait import DT, Plan, com_velocity, corrected, rates
+from warpanim.motions.legs import SIDE_SIGN
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "tests"))
@@ -63,150 +56,12 @@ from capability import UPRIGHT_Z  # noqa: E402
 from mjref import PenaltyContact  # noqa: E402
 from report import report  # noqa: E402
 
-DT = 0.005  # s, the plan's grid
-G = 9.81
-SETTLE, SHIFT, DS, LIFT = 1.0, 0.6, 0.25, 0.05  # s, s, share of a step, m
-MID, TOE = 0.05, np.array([0.209, 0.068])  # m: the sole's middle ahead of the ankle; its front edge
 
-
-def smooth(u):
-    u = np.clip(u, 0.0, 1.0)
-    return u ** 3 * (10 - 15 * u + 6 * u * u)
-
-
-class Plan:
-    def __init__(self, ch, q0, stride, step, steps):
-        self.ch, self.q0, self.N, self.T = ch, q0, steps, step
-        self.l1, self.l2, self.hy = (float(a[0]) for a in segments(ch, np.zeros(1, int)))
-        x = forward_kinematics(ch, q0[None]).astype(float)[0]
-        fl, fr = x[ch.body_names.index("foot_l"), :3], x[ch.body_names.index("foot_r"), :3]
-        self.zg, self.c0 = min(fl[2], fr[2]), centre_of_mass(ch, x[None], np.zeros(1, int))[0]
-        s = stride / 2
-        feet = [fl[:2], fr[:2]]  # 0: left, 1: right at the start; k + 2: the footfall of step k
-        for k in range(steps):
-            feet.append(np.array([0.5 * (fl[0] + fr[0]) + min(k + 1, steps - 1) * s, (fl if k % 2 == 0 else fr)[1]]))
-        self.feet = np.array(feet)
-        self.Tss = (1 - DS) * step
-        self.t0 = SETTLE + SHIFT
-        self.t = np.arange(0.0, self.t0 + steps * step + 1.0, DT)
-        self.H = min(np.sqrt((0.985 * (self.l1 + self.l2)) ** 2 - (0.5 * s + 0.03) ** 2), 0.975 * (self.l1 + self.l2))
-        self.w = np.sqrt(G / self.c0[2])
-        mid = np.array([MID, 0.0])
-        pts, ts = [self.c0[:2], self.c0[:2], self.feet[1] + mid], [0.0, SETTLE, self.t0]
-        for k in range(steps):
-            pts.append(self.feet[k + 1] + mid)
-            ts.append(self.t0 + k * step + self.Tss)
-            last = k == steps - 1
-            pts.append(0.5 * (self.feet[k + 1] + self.feet[k + 2]) + mid if last else self.feet[k + 2] + mid)
-            ts.append(self.t0 + (k + 1) * step)
-        pts = np.array(pts)
-        self.zmp = np.stack([np.interp(self.t, ts, pts[:, 0]), np.interp(self.t, ts, pts[:, 1])], 1)
-        self.com = self.pendulum(self.zmp, self.c0[:2])
-
-    def pendulum(self, p, c0):
-        """CoM [T, 2] of the inverted pendulum whose ZMP is p [T, 2], from c0 at rest."""
-        a = np.exp(-self.w * DT)
-        xi = np.empty_like(p)
-        xi[-1] = p[-1]
-        for k in range(len(p) - 2, -1, -1):
-            xi[k] = p[k] + a * (xi[k + 1] - p[k])
-        c = np.empty_like(p)
-        c[0] = c0
-        for k in range(len(p) - 1):
-            c[k + 1] = xi[k] + a * (c[k] - xi[k])
-        return c
-
-    def phase(self):
-        k = np.floor((self.t - self.t0) / self.T).astype(int)
-        k = np.where(self.t < self.t0, -1, np.minimum(k, self.N))
-        return k, self.t - self.t0 - k * self.T
-
-    def progress(self, i, advance):
-        """'steps (m)': the steps begun by grid time i, and how far the root got (m) of the plan's
-        advance by then."""
-        k, _ = self.phase()
-        return f"{int(np.clip(k[i], 0, self.N))} ({advance:.2f} of {self.com[i, 0] - self.com[0, 0]:.2f} m)"
-
-    def single_support(self):
-        k, tau = self.phase()
-        return (k >= 0) & (k < self.N) & (tau < self.Tss)
-
-    def poses(self):
-        """q [T, nq] along the plan."""
-        ch, n = self.ch, len(self.t)
-        k, tau = self.phase()
-        kk = np.clip(k, 0, self.N - 1)
-        swing = np.where(self.single_support(), kk % 2, -1)  # 0 left, 1 right
-        landed = np.where(k < 0, 1, np.minimum(np.where(tau >= self.Tss, kk + 2, kk + 1), self.N + 1))
-        u = np.clip(tau / self.Tss, 0, 1)[:, None]
-        lift = LIFT * 64 * u[:, 0] ** 3 * (1 - u[:, 0]) ** 3
-        # quintic Hermite weights: from where and how fast the foot left the ground to the footfall
-        # at rest, without a jump in acceleration at either end
-        h_start, h_speed = 1 - smooth(u), (u - 6 * u ** 3 + 8 * u ** 4 - 3 * u ** 5) * self.Tss
-        lift_off = np.clip(np.arange(n) - np.round(tau / DT).astype(int) - 1, 1, n - 1)  # grid index before the swing
-        target = np.concatenate([self.feet[kk + 2], np.full((n, 1), self.zg)], 1)
-        hip_z = self.zg + self.H
-        pelvis = self.com.copy()
-        for _ in range(3):  # the pelvis where the whole body's CoM is on the plan
-            q = np.repeat(self.q0[None], n, 0)
-            for j, s in enumerate("lr"):
-                last = np.where(landed % 2 == j, landed, landed - 1)
-                ank = np.concatenate([self.feet[last], np.full((n, 1), self.zg)], 1)
-                sw = swing == j
-                hip = np.concatenate([pelvis + [0.0, SIDE_SIGN[s] * self.hy], np.full((n, 1), hip_z)], 1)
-                ank, beta = heel_off(ank, hip, 0.99 * (self.l1 + self.l2), k >= 0)
-                # the swing starts where the foot left the ground (rolled onto its toe) and unrolls
-                start, b0 = ank[lift_off], beta[lift_off]
-                v0, r0 = (start - ank[lift_off - 1]) / DT, (b0 - beta[lift_off - 1]) / DT
-                path = target + h_start * (start - target) + h_speed * v0
-                ank[sw] = path[sw] + np.outer(lift[sw], [0.0, 0.0, 1.0])
-                beta[sw] = (h_start[:, 0] * b0 + h_speed[:, 0] * r0)[sw]
-                d = ank - hip
-                angles = leg_ik(d[:, 0], d[:, 1], d[:, 2], np.full(n, self.l1), np.full(n, self.l2), s)
-                for name, a in zip(JOINTS, angles):
-                    q[:, self.adr(f"{name}_{s}")] = a
-                q[:, self.adr(f"ankle_flex_{s}")] -= beta
-            q[:, :2], q[:, 2], q[:, 3:7] = pelvis, hip_z, [1.0, 0.0, 0.0, 0.0]
-            x = forward_kinematics(ch, q).astype(float)
-            pelvis = pelvis + self.com - centre_of_mass(ch, x, np.zeros(n, int))[:, :2]
-        return q
-
-    def adr(self, dof):
-        ch = self.ch
-        return ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]
-
-    def zmp_error(self, q):
-        """Full-body ZMP of poses q [T, nq] minus the plan's, [T, 2] m."""
-        return zmp(self.ch, q, *rates(q), ground_z=0.0) - self.zmp
-
-    def correct(self, error):
-        """Second stage: move the planned CoM by the pendulum's response to -error (spikes of the
-        finite differences at contact switches clipped at 10 cm)."""
-        self.com = self.com + self.pendulum(-np.clip(error, -0.1, 0.1), np.zeros(2))
-
-
-def rates(q):
-    """qd, qdd [T, nv] of poses q [T, nq] on the plan's grid by finite differences (the root
-    upright: its angular rates 0)."""
-    qd = np.zeros((len(q), q.shape[1] - 1))
-    qd[:, :3], qd[:, 6:] = np.gradient(q[:, :3], DT, axis=0), np.gradient(q[:, 7:], DT, axis=0)
-    return qd, np.gradient(qd, DT, axis=0)
-
-
-def heel_off(ank, hip, reach, stance):
-    """Stance ankles [n, 3] farther than reach (m) from their hips [n, 3] raised by rolling the
-    foot about its toe edge: (ankles, heel-up angles beta [n] rad), by bisection on beta."""
-    toe = ank + [TOE[0], 0.0, -TOE[1]]
-
-    def at(b):
-        return toe + np.stack([-TOE[0] * np.cos(b) + TOE[1] * np.sin(b), 0 * b, TOE[1] * np.cos(b) + TOE[0] * np.sin(b)], 1)
-    lo, hi = np.zeros(len(ank)), np.ones(len(ank))
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        far = np.linalg.norm(at(mid) - hip, axis=1) > reach
-        lo, hi = np.where(far, mid, lo), np.where(far, hi, mid)
-    beta = np.where(stance & (np.linalg.norm(ank - hip, axis=1) > reach), hi, 0.0)
-    return np.where(beta[:, None] > 0, at(beta), ank), beta
+def progress(plan, i, advance):
+    """'steps (m)': the steps begun by grid time i, and how far the root got (m) of the plan's
+    advance by then."""
+    k, _ = plan.phase()  # a plan of one walk
+    return f"{int(np.clip(k[0, i], 0, plan.N[0]))} ({advance:.2f} of {plan.com[0, i, 0] - plan.com[0, 0, 0]:.2f} m)"
 
 
 def mujoco_humanoid(servos):
@@ -280,7 +135,7 @@ def play_in_mujoco(ch, plan, q, dampratio=None, control="servos"):
             track()
         d.ctrl[:] = q[i, cols]
         mujoco.mj_step(m, d)
-    return plan.progress(i, d.qpos[0] - q[0, 0])
+    return progress(plan, i, d.qpos[0] - q[0, 0])
 
 
 def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
@@ -298,7 +153,7 @@ def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
     from warpanim.conditions import Elapsed
     from warpanim.movement import ElementaryMovement
     from warpanim.params import Param
-    n, N = len(plans), plans[0].N
+    n, N = len(plans), int(plans[0].N[0])
     joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
     cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints]
     lead = 0.02 * np.arange(1, 9)
@@ -309,7 +164,7 @@ def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
         plan_vy = np.stack([com_velocity(ch, q, rates(q)[0])[:, 1] for q in full])
         leg = {s: (joints.index(f"hip_abd_{s}"), joints.index(f"ankle_inv_{s}"), SIDE_SIGN[s]) for s in "lr"}
         reach = plans[0].l1 + plans[0].l2
-    T, Tss = np.array([pl.T for pl in plans]), np.array([pl.Tss for pl in plans])
+    T, Tss = np.array([pl.T[0] for pl in plans]), np.array([pl.Tss[0] for pl in plans])
     ends = np.array([pl.t[-1] for pl in plans])
     bounds = [np.zeros(n)] + [plans[0].t0 + k * T + d for k in range(N) for d in (0.0, Tss)] + [ends]
 
@@ -356,28 +211,7 @@ def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
         advance[up] = q[up, 0] - x0[up]
         fell[up & ((q[:, 2] < UPRIGHT_Z) | (sim.status != 0))] = sim.time
     stop = np.minimum(fell, ends)
-    return [pl.progress(min(int(stop[i] / DT), len(qs[i]) - 1), advance[i]) for i, pl in enumerate(plans)]
-
-
-def com_velocity(ch, q, qd, eps=1e-3):
-    """The CoM's velocity [n, 3] (m/s) of poses q [n, nq] moving at qd [n, nv] (body scale 1), by
-    a step of eps s along qd."""
-    q2 = q.copy()
-    q2[:, :3] += eps * qd[:, :3]
-    q2[:, 3:7] = qmul(q[:, 3:7], np.concatenate([np.ones((len(q), 1)), 0.5 * eps * qd[:, 3:6]], 1))
-    q2[:, 3:7] /= np.linalg.norm(q2[:, 3:7], axis=1, keepdims=True)
-    q2[:, 7:] += eps * qd[:, 6:]
-    var = np.zeros(len(q), int)
-    c = [centre_of_mass(ch, forward_kinematics(ch, a).astype(float), var) for a in (q, q2)]
-    return (c[1] - c[0]) / eps
-
-
-def corrected(ch, q0, stride, step, steps):
-    """A plan corrected three times, and its poses."""
-    plan = Plan(ch, q0, stride, step, steps)
-    for _ in range(3):
-        plan.correct(plan.zmp_error(plan.poses()))
-    return plan, plan.poses()
+    return [progress(pl, min(int(stop[i] / DT), len(qs[i]) - 1), advance[i]) for i, pl in enumerate(plans)]
 
 
 _PEER = {}
@@ -396,7 +230,7 @@ def ensemble(args, argv, ch, q0, t_wall):
     import multiprocessing
     rng = np.random.default_rng(args.seed)
     strides, steps = rng.uniform(0.4, 0.8, args.variants), rng.uniform(0.45, 0.65, args.variants)
-    plans = [corrected(ch, q0, a, b, args.steps) for a, b in zip(strides, steps)]
+    plans = [(plan, q[0]) for plan, q in (corrected(ch, q0, a, b, args.steps) for a, b in zip(strides, steps))]
     t_plan = time.perf_counter() - t_wall
     m = min(args.peer, args.variants)
     _PEER.update(ch=ch, plans=plans[:m])
@@ -458,9 +292,9 @@ def main(argv=None):
         label = "as planned" if iteration == 0 else f"corrected x {iteration}"
         rows.append((label, *np.percentile(err, [50, 90]), np.mean(err < 0.02)))
         if iteration in (0, 3):
-            played[label] = ([play_in_mujoco(ch, plan, q, r) for r in (1.0, 0.3, 0.1)]
-                             + [play_in_mujoco(ch, plan, q, None, c) for c in ("servos", "warpanim")]
-                             + play_in_warpanim(ch, [plan], [q]))
+            played[label] = ([play_in_mujoco(ch, plan, q[0], r) for r in (1.0, 0.3, 0.1)]
+                             + [play_in_mujoco(ch, plan, q[0], None, c) for c in ("servos", "warpanim")]
+                             + play_in_warpanim(ch, [plan], [q[0]]))
         if iteration < 3:
             plan.correct(plan.zmp_error(q))
     lines = ["| CoM plan | full-body ZMP off the plan in single support: median / 90th percentile (cm) | within 2 cm "

@@ -13,7 +13,7 @@ from warpanim.splines import values_at
 from warpanim.transitions import TransitionError, find_transition
 
 OVERSHOOT = 0.2  # rad: the most an ideal trajectory may pass its keys by (C2 splines bulge near holds)
-ISSUE_LIST = ["stand", "weight_shift", "squat", "jump", "step_left", "step_right", "walk_start", "walk_cycle",
+ISSUE_LIST = ["stand", "walk", "weight_shift", "squat", "jump", "step_left", "step_right", "walk_start", "walk_cycle",
               "walk_stop", "turn", "wave", "reach", "point", "bow", "look_around", "sit_down", "stand_up",
               "collapse"]
 
@@ -251,3 +251,43 @@ def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
     seated = lambda g: bool(sim.support[0, ch.support_group(g)].any())  # noqa: E731
     assert sched.status[0] == 1 and seated("seat") and not seated("upper_body")
     assert 0.45 < sim.q[0, 2] < 0.56  # the pelvis on the seat
+
+
+def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, device):
+    """Two humanoids of body scale 0.9 and 1.1 walk six steps of 0.25 m (stride 0.5 m, the gait
+    made similar to scale 1 for each) with the library's walk_steps (walk, then stand): both
+    finish with no condition failed, standing, five steps ahead (the last one closes beside the
+    other foot), on their line and facing where they set out."""
+    from warpanim.dynamics import set_down
+    from warpanim.rotations import heading
+    from warpanim.scheduler import DONE
+    ch = wa.load_character("humanoid").with_variants(body_scale=[0.9, 1.1])
+    sim = wa.Simulation(ch, 2, device=device)
+    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((2, ch.nv)))
+    sched = wa.Scheduler(sim, lib["walk_steps"], params={"steps": 6, "stride": 0.5, "step": 0.55}, tick=0.01).run()
+    assert list(sched.status) == [DONE, DONE], [sched.why(i) for i in range(2)]
+    q = sim.q
+    assert np.all(q[:, 2] > 0.97 * ch.rest_pose()[:, 2])  # standing straight again
+    assert np.all(np.abs(q[:, 0] - 5 * 0.25) < 0.15), q[:, 0]
+    assert np.all(np.abs(q[:, 1]) < 0.1) and np.all(np.abs(heading(q[:, 3:7])) < 0.1)
+
+
+@pytest.mark.parametrize("steps", [40, 41])
+def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps):
+    """A walk of more steps than it plans repeats the plan's steady cycle: the swing foot
+    alternates left, right, steps times in all, and at the splices the keyed poses change by no
+    more than the plan's own poses do from one grid point to the next."""
+    from warpanim.motions.walk import planned_steps
+    from warpanim.motions.gait import DT
+    walk = lib["walk"]
+    r = walk.plans.get(ch, np.array([0.6]), np.array([0.55]), planned_steps(np.array([steps])))
+    P = walk.plans
+    t = np.arange(0.0, float(walk.duration({"steps": np.array([steps]), "step": np.array([0.55])})[0]), DT)
+    g = np.round(walk._plan_time(t[None], r, np.array([steps]))[0] / DT).astype(int)
+    assert g.max() < P.len[r[0]]
+    swing, _, _ = walk._swing(np.repeat(r, len(t)), g * DT)
+    phases = swing[np.r_[True, np.diff(swing) != 0]]
+    assert list(phases[phases >= 0]) == [k % 2 for k in range(steps)]
+    own = np.abs(np.diff(P.Q[r[0], :P.len[r[0]]], axis=0)).max(0)  # per DOF, rad per grid point
+    walked = np.abs(np.diff(P.Q[r[0], g], axis=0)).max(0)
+    assert np.all(walked <= own + 0.02), (walked - own).max()

@@ -1,0 +1,187 @@
+"""``walk``: walking on flat ground with balance feedback, a feedback movement (keys at every tick).
+
+At its start each instance gets the gait plan of gait.py for its variant (body scale), stride and
+step time, in its walk frame: facing the pelvis' heading at the start. Plans are cached per
+(body scale, stride, step, steps planned), so a crowd with one gait plans it once. A walk of more
+than PLANNED steps plans PLANNED (or one more, to keep left and right) and repeats the plan's
+cycle, steps 4 and 5, where the pendulum's start has died out (the poses of steps 2-3 and 4-5
+differ by at most 0.016 rad), before its last four steps.
+
+At every tick it keys the legs and the spine to the plan's poses LEADS ahead (past the
+re-interpolation's preview of 80 ms; past its last key the ideal trajectory is at rest), and
+corrects them from the state, in the spirit of SIMBICON:
+
+* lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
+  moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
+  walk frame (m/s; the damping of ``stand``'s balance law);
+* heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
+  heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
+  (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps.
+
+Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
+inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
+after the last step closes beside the other foot; follow it with ``stand``.
+
+Measured capability: benchmarks/capability.py (RESULTS.md, "capability"); the plan's playback
+with the lateral feedback alone: benchmarks/walk_plan.py --variants.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from warpanim.conditions import Elapsed, Support
+from warpanim.dynamics import forward_kinematics, set_down
+from warpanim.movement import ElementaryMovement
+from warpanim.params import Param
+from warpanim.rotations import heading
+
+from .gait import DT, SHIFT, com_velocity, corrected, rates
+from .legs import SIDE_SIGN, segments
+
+LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot",
+                                                     "ankle_flex", "ankle_inv"))
+DOFS = LEG_DOFS + ("spine_flex", "spine_bend", "spine_rot")
+LEADS = 0.02 * np.arange(1, 9)  # s: each tick keys the poses this far ahead
+PLANNED, CYCLE, TAIL = 10, 4, 4  # steps planned at most; the first of the two repeated; steps after them
+SETTLE = 0.3  # s standing at the start before the weight shift
+END = 1.0  # s after the last step
+HEADING_MAX = 0.25  # rad
+
+
+class GaitPlans:
+    """Plans by key, stacked for gathering: poses Q [plans, G, len(DOFS)] (rad, on the grid DT),
+    the CoM's sideways velocity vy [plans, G] (m/s) and per plan t0, T, Tss (s), N (steps) and
+    len (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
+    lengths / s, times / sqrt(s); at equal density the dynamics of a body scaled by s is that of
+    the body at scale 1 on those scales), so their times and velocities are at scale 1."""
+
+    CHUNK = 64  # plans made at once (memory: about 8 MB per plan)
+
+    def __init__(self):
+        self.index, self.rows = {}, []
+
+    def get(self, ch, stride, step, steps):
+        """Plan numbers [n] for n instances of character ch (one variant per instance) walking
+        ``steps`` [n] steps of ``stride`` [n] m and ``step`` [n] s, made similar to scale 1."""
+        s = np.asarray(ch.body_scale, float)[np.arange(len(stride)) % ch.num_variants]
+        keys = [(ch.name, round(float(a), 4), round(float(b), 4), int(c))
+                for a, b, c in zip(np.asarray(stride) / s, np.asarray(step) / np.sqrt(s), steps)]
+        missing = sorted({k for k in keys if k not in self.index})
+        if missing:
+            unit = ch.with_variants(body_scale=1.0 / float(ch.body_scale[0]))  # variant 0 at scale 1
+            q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
+            cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
+            for c in range(0, len(missing), self.CHUNK):
+                part = np.array([k[1:] for k in missing[c:c + self.CHUNK]])
+                plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
+                m, G = q.shape[:2]
+                vy = com_velocity(unit, q.reshape(m * G, -1), rates(q)[0].reshape(m * G, -1))[:, 1].reshape(m, G)
+                for i, key in enumerate(missing[c:c + self.CHUNK]):
+                    g = int(np.ceil(plan.end[i] / DT)) + 1
+                    self.index[key] = len(self.rows)
+                    self.rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32), plan.t0,
+                                      plan.T[i], plan.Tss[i], plan.N[i]))
+            G = max(len(r[0]) for r in self.rows)
+            pad = lambda a: np.concatenate([a, np.repeat(a[-1:], G - len(a), 0)])  # noqa: E731
+            self.Q = np.stack([pad(r[0]) for r in self.rows])
+            self.vy = np.stack([pad(r[1]) for r in self.rows])
+            self.t0, self.T, self.Tss, self.N = (np.array([r[k] for r in self.rows]) for k in range(2, 6))
+            self.len = np.array([len(r[0]) for r in self.rows])
+        return np.array([self.index[k] for k in keys], int)
+
+
+def planned_steps(steps):
+    """Steps to plan [n] for walks of ``steps`` [n]: all of them up to PLANNED + 1, else PLANNED
+    or PLANNED + 1, whichever has the parity of ``steps``."""
+    steps = np.asarray(steps, int)
+    return np.where(steps <= PLANNED + 1, steps, PLANNED + steps % 2)
+
+
+class Walk(ElementaryMovement):
+    name = "walk"
+    doc = ("Walk `steps` steps on flat ground, `stride` m per two steps, `step` s each, left foot first, with "
+           "lateral balance and heading feedback; ends standing, feet side by side.")
+    dofs = DOFS
+    params = (Param("steps", "int", (1, 10000), 8, "", "steps to take (the last one closes beside the other foot)"),
+              Param("stride", "float", (0.2, 1.0), 0.6, "m", "length of a gait cycle (two steps)"),
+              Param("step", "float", (0.4, 0.8), 0.55, "s", "time of one step"),
+              Param("kd", "float", (0.0, 1.0), 0.3, "s", "lateral balance: pelvis moved by -kd times the CoM's "
+                    "sideways velocity off the plan"))
+    swing = ("left_foot", "right_foot")
+    initial = Support("feet")
+    intermediate = Support("body", present=False)
+    final = Elapsed(at_least=1.0, relative=True)
+    feedback = True
+
+    def __init__(self):
+        self.plans = GaitPlans()
+
+    def duration(self, params):
+        return SETTLE + SHIFT + np.asarray(params["steps"]) * np.asarray(params["step"]) + END
+
+    def _plan_time(self, u, r, steps):
+        """Plan times [n, K] for walk times u [n, K] (s since the start, at the plan's scale) of
+        instances on plans r [n] walking ``steps`` [n]: steps past the plan's CYCLE repeat its two
+        steps there."""
+        P = self.plans
+        t0, T, N = P.t0[r, None], P.T[r, None], P.N[r, None]
+        S = np.asarray(steps)[:, None]
+        k = np.floor((u - t0) / T)
+        tau = u - t0 - k * T
+        repeat = (S > N) & (k >= CYCLE + 2) & (k < S - TAIL)
+        pk = np.where(repeat, CYCLE + k % 2, np.where(k >= S - TAIL, k - (S - N), k))
+        plan_t = np.where(k < 0, u, np.where(k >= S, t0 + N * T + (u - t0 - S * T), t0 + pk * T + tau))
+        return plan_t
+
+    def _swing(self, r, plan_t):
+        """At plan times plan_t [n] of plans r [n]: the swing foot [n] (0 left, 1 right, -1 none),
+        the share of the single support gone [n], and whether the steps have begun [n]."""
+        P = self.plans
+        k = np.floor((plan_t - P.t0[r]) / P.T[r])
+        tau = plan_t - P.t0[r] - k * P.T[r]
+        single = (k >= 0) & (k < P.N[r]) & (tau < P.Tss[r])
+        return np.where(single, k % 2, -1).astype(int), np.clip(tau / P.Tss[r], 0.0, 1.0), k >= 0
+
+    def keys(self, t, state, params):
+        ch, n = state.ch, len(state.q)
+        q, qd = state.q.astype(float), state.qd.astype(float)
+        var = state.rows % ch.num_variants
+        steps = np.asarray(params["steps"], int)
+        if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
+            state.keep("plan", self.plans.get(state.character, params["stride"], params["step"], planned_steps(steps)))
+            state.keep("heading", heading(q[:, 3:7]))
+        r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
+        ts = np.sqrt(ch.body_scale[var])  # the plan's time scale
+        plan_t = self._plan_time((t[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
+        g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
+        v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
+        swing, u, walking = self._swing(r, plan_t[:, 0])
+        chv = state.character
+        x = forward_kinematics(chv, q).astype(float)
+        yaw = heading(q[:, 3:7])
+        side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
+        vy = (com_velocity(chv, q, qd)[:, :2] * side).sum(1)
+        shift = -np.asarray(params["kd"]) * (vy - ts * P.vy[r, g[:, 0]])  # m, the pelvis sideways
+        l1, l2, _ = segments(ch, var)
+        col = {d: c for c, d in enumerate(DOFS)}
+        for j, s in enumerate("lr"):
+            sign, stance = SIDE_SIGN[s], walking & (swing != j)  # both legs in double support
+            lean = np.where(stance, sign * shift / (l1 + l2), 0.0)[:, None]
+            v[:, :, col[f"hip_abd_{s}"]] -= lean
+            v[:, :, col[f"ankle_inv_{s}"]] -= lean
+            foot = heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7])
+            land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
+            turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
+            v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
+        T = np.broadcast_to(LEADS, (n, len(LEADS)))
+        return {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
+
+    def lifted(self, t, state, params):
+        r, ts = state.kept("plan"), np.sqrt(state.ch.body_scale[state.rows % state.ch.num_variants])
+        swing = self._swing(r, self._plan_time((t / ts)[:, None], r, np.asarray(params["steps"], int))[:, 0])[0]
+        return np.stack([swing == 0, swing == 1], 1)
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
