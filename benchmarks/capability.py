@@ -118,15 +118,17 @@ def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False):
         labels = ["walk_start"] + ["walk_cycle"] + [f"walk_cycle#{k}" for k in range(2, cycles + 1)] + ["walk_stop"]
         gait = CompoundMovement("walk_keys", [parts], merge={p: [f"{lab}.{p}" for lab in labels] for p in ("stride", "step")})
         # walk_cycle's stride is one step's length, at least 0.3 m
-        return sim, wa.Scheduler(sim, gait, params={"stride": np.maximum(stride / 2, 0.3), "step": step}, tick=0.01), step
+        return sim, wa.Scheduler(sim, gait, params={"stride": np.maximum(stride / 2, 0.3), "step": step}, tick=0.01), \
+            (stride, step, scale)
     params = {"steps": steps(stride), "stride": stride, "step": step}
-    return sim, wa.Scheduler(sim, lib["walk_steps"], params=params, tick=0.01), step
+    return sim, wa.Scheduler(sim, lib["walk_steps"], params=params, tick=0.01), (stride, step, scale)
 
 
 def walk(n, dev, distance, comp=None, keys_only=False):
-    """Whether each of n variants got ``distance`` m ahead upright, and how far it got (m)."""
+    """Whether each of n variants got ``distance`` m ahead upright, how far it got (m), and its
+    speed made similar to body scale 1 (stride / 2 / step / sqrt(scale), m/s)."""
     steps = lambda stride: np.ceil(distance / (stride / 2)).astype(int) + 2  # noqa: E731 (the last step closes)
-    sim, sched, step = walk_setup(n, dev, steps, outcomes=comp is not None, keys_only=keys_only)
+    sim, sched, (stride, step, scale) = walk_setup(n, dev, steps, outcomes=comp is not None, keys_only=keys_only)
     x0, best, t0 = sim.q[:, 0].copy(), np.zeros(n), time.perf_counter()
     arrived = np.zeros(n, bool)
     while sched.running.any():
@@ -140,14 +142,14 @@ def walk(n, dev, distance, comp=None, keys_only=False):
                   f"{100 * sched.running.mean():.1f} % walking", flush=True)
     if comp is not None:
         comp.see(sim)
-    return arrived, best
+    return arrived, best, stride / 2 / step / np.sqrt(scale)
 
 
 def push(n_phase, dev, force):
     """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
     (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5)."""
     n = DIRECTIONS * PHASES * n_phase
-    sim, sched, step = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
+    sim, sched, (_, step, _) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
     ph = np.tile(np.repeat(np.arange(PHASES), n_phase), DIRECTIONS)
     ang = 2 * np.pi * d / DIRECTIONS
@@ -192,12 +194,16 @@ def main(argv=None):
                   "| controller | arrived | median distance (m) | 10th percentile (m) | least (m) |", "|---|---|---|---|---|"]
         for label, keys_only in (("library `walk_steps` (walk with feedback, then stand)", False),
                                  ("key-only gait: walk_start, walk_cycle, walk_stop (peer)", True)):
-            arrived, best = walk(n, dev, args.distance, None if keys_only else comp, keys_only)
+            arrived, best, speed = walk(n, dev, args.distance, None if keys_only else comp, keys_only)
             lines.append(f"| {label} | {100 * arrived.mean():.1f} % | {np.median(best):.2f} | "
                          f"{np.percentile(best, 10):.2f} | {best.min():.2f} |")
             print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
             if not keys_only:
                 plots["walk"] = best
+                bins = (0.0, 0.45, 0.55, 0.65, np.inf)
+                by = [(lo, hi, arrived[(speed >= lo) & (speed < hi)]) for lo, hi in zip(bins, bins[1:])]
+                walk_by = "; ".join(f"{lo:g} to {hi:g} m/s: {100 * a.mean():.1f} % of {len(a)}" for lo, hi, a in by if len(a))
+        lines += ["", "Arrived by speed, made similar to body scale 1 (stride / 2 / step / sqrt(scale)): " + walk_by + "."]
     if "push" in only:
         per = max(1, n // (DIRECTIONS * PHASES))
         shares = {f: push(per, dev, f) for f in FORCES}

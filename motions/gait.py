@@ -1,18 +1,20 @@
 """The gait plan of the library's ``walk`` (walk.py): footsteps, a point-mass CoM, full-body poses.
 
-For one humanoid variant (body scale from its character), from its standing pose q0: footsteps
-left first, ``stride`` m per two steps (a gait cycle; ``stride / 2`` per step), the last step
-closing beside the other foot; the ZMP at the stance sole's middle in single support and
-moving linearly in double support (DS of each ``step``); the CoM of the linear inverted
-pendulum over that ZMP (the divergent component by backward recursion, the CoM integrated
-forward from rest). Its poses: the legs by the closed-form IK of legs.py with the pelvis upright
-and placed so that the whole body's CoM is on the plan, a stance foot that the straight leg
-cannot reach rolled about its toe edge (heel off), the swing foot on a quintic from where and
-how fast it left the ground (still rolled) to its footfall at rest, LIFT m high at mid-swing,
-unrolling as it goes. ``corrected`` moves the planned CoM by the pendulum's response to the
-full-body ZMP's error three times (Kajita et al. 2003, the second stage). Times in s on a grid
-of DT, lengths in m, world axes of the plan: X forward, Z up, the feet's middle at the origin's
-XY where q0 puts them. benchmarks/walk_plan.py measures the plan (its ZMP, MuJoCo playing it).
+For m walks at once of one humanoid variant (body scale from its character), from its standing
+pose q0: footsteps left first, ``stride`` m per two steps (a gait cycle; ``stride / 2`` per
+step), the last step closing beside the other foot; the ZMP at the stance sole's middle in
+single support and moving linearly in double support (DS of each ``step``); the CoM of the
+linear inverted pendulum over that ZMP (the divergent component by backward recursion, the CoM
+integrated forward from rest). Its poses: the legs by the closed-form IK of legs.py with the
+pelvis upright and placed so that the whole body's CoM is on the plan, a stance foot that the
+straight leg cannot reach rolled about its toe edge (heel off), the swing foot on a quintic from
+where and how fast it left the ground (still rolled) to its footfall at rest, LIFT m high at
+mid-swing, unrolling as it goes; the hips go down from standing to the walk's height over the
+settle time and up again after the last step. ``corrected`` moves the planned CoM by the pendulum's response
+to the full-body ZMP's error three times (Kajita et al. 2003, the second stage). Times in s on a
+grid of DT, lengths in m, world axes of the plan: X forward, Z up, the feet's middle at the
+origin's XY where q0 puts them. benchmarks/walk_plan.py measures the plan (its ZMP, MuJoCo
+playing it).
 """
 
 from __future__ import annotations

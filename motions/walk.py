@@ -1,11 +1,15 @@
 """``walk``: walking on flat ground with balance feedback, a feedback movement (keys at every tick).
 
-At its start each instance gets the gait plan of gait.py for its variant (body scale), stride and
-step time, in its walk frame: facing the pelvis' heading at the start. Plans are cached per
-(body scale, stride, step, steps planned), so a crowd with one gait plans it once. A walk of more
-than PLANNED steps plans PLANNED (or one more, to keep left and right) and repeats the plan's
-cycle, steps 4 and 5, where the pendulum's start has died out (the poses of steps 2-3 and 4-5
-differ by at most 0.016 rad), before its last four steps.
+At its start each instance gets the gait plan of gait.py for its stride and step time, in its
+walk frame: facing the pelvis' heading at the start. The plan is made at body scale 1 for the
+gait made similar to it (stride / s, step / sqrt(s) for body scale s) and played at the
+instance's scale, times stretched by sqrt(s); so the standing and shifting before the first
+step and the end after the last take sqrt(s) times their nominal time (within 0.15 s for
+s in 0.85 ... 1.15). Plans are made many at once and cached per gait, so a crowd with one
+gait plans it once. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
+left and right) and repeats the plan's cycle, steps 4 and 5, where the pendulum's start has
+died out (the poses of steps 2-3 and 4-5 differ by at most 0.016 rad), before its last four
+steps.
 
 At every tick it keys the legs and the spine to the plan's poses LEADS ahead (past the
 re-interpolation's preview of 80 ms; past its last key the ideal trajectory is at rest), and
@@ -65,7 +69,7 @@ class GaitPlans:
         """Plan numbers [n] for n instances of character ch (one variant per instance) walking
         ``steps`` [n] steps of ``stride`` [n] m and ``step`` [n] s, made similar to scale 1."""
         s = np.asarray(ch.body_scale, float)[np.arange(len(stride)) % ch.num_variants]
-        keys = [(ch.name, round(float(a), 4), round(float(b), 4), int(c))
+        keys = [(ch.source, ch.name, round(float(a), 4), round(float(b), 4), int(c))
                 for a, b, c in zip(np.asarray(stride) / s, np.asarray(step) / np.sqrt(s), steps)]
         missing = sorted({k for k in keys if k not in self.index})
         if missing:
@@ -73,7 +77,7 @@ class GaitPlans:
             q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
             cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
             for c in range(0, len(missing), self.CHUNK):
-                part = np.array([k[1:] for k in missing[c:c + self.CHUNK]])
+                part = np.array([k[2:] for k in missing[c:c + self.CHUNK]])
                 plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
                 m, G = q.shape[:2]
                 vy = com_velocity(unit, q.reshape(m * G, -1), rates(q)[0].reshape(m * G, -1))[:, 1].reshape(m, G)
