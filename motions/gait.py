@@ -10,11 +10,11 @@ pelvis upright and placed so that the whole body's CoM is on the plan, a stance 
 straight leg cannot reach rolled about its toe edge (heel off), the swing foot on a quintic from
 where and how fast it left the ground (still rolled) to its footfall at rest, LIFT m high at
 mid-swing, unrolling as it goes; the hips go down from standing to the walk's height over the
-settle time and up again after the last step. ``corrected`` moves the planned CoM by the pendulum's response
-to the full-body ZMP's error three times (Kajita et al. 2003, the second stage). Times in s on a
-grid of DT, lengths in m, world axes of the plan: X forward, Z up, the feet's middle at the
-origin's XY where q0 puts them. benchmarks/walk_plan.py measures the plan (its ZMP, MuJoCo
-playing it).
+settle time and up again after the last step. ``corrected`` moves the planned CoM by the
+pendulum's response to the full-body ZMP's error three times (Kajita et al. 2003, the second
+stage). Times in s on a grid of DT, lengths in m, world axes of the plan: X forward, Z up, the
+feet's middle at the origin's XY where q0 puts them. benchmarks/walk_plan.py measures the plan
+(its ZMP, MuJoCo playing it).
 """
 
 from __future__ import annotations
