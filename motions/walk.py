@@ -5,8 +5,10 @@ walk frame: facing the pelvis' heading at the start. The plan is made at body sc
 gait made similar to it (stride / s, step / sqrt(s) for body scale s) and played at the
 instance's scale, times stretched by sqrt(s); so the standing and shifting before the first
 step and the end after the last take sqrt(s) times their nominal time (within 0.15 s for
-s in 0.85 ... 1.15). Plans are made many at once and cached per gait, so a crowd with one
-gait plans it once. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
+s in 0.85 ... 1.15). Plans are made many at once and cached per gait (stride / s and
+step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. Each gait planned costs about
+0.2 s of planning on one CPU core and keeps about 0.13 MB for as long as the library is loaded;
+a sweep over many thousand distinct gaits should round its strides and step times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
 left and right) and repeats the plan's cycle, steps 4 and 5, where the pendulum's start has
 died out (the poses of steps 2-3 and 4-5 differ by at most 0.016 rad), before its last four
 steps.
