@@ -133,9 +133,9 @@ def walk(n, dev, distance, comp=None, keys_only=False):
     arrived = np.zeros(n, bool)
     while sched.running.any():
         sched.run(duration=1.0)
-        d = sim.q[:, 0] - x0
-        arrived |= upright(sim) & (d >= distance)
-        best = np.maximum(best, np.where(upright(sim), d, best))
+        d, up = sim.q[:, 0] - x0, upright(sim)
+        arrived |= up & (d >= distance)
+        best = np.maximum(best, np.where(up, d, best))
         if int(sim.time) % 10 == 0:
             print(f"  walk{' (keys only)' if keys_only else ''}: {sim.time:.0f} s simulated, "
                   f"{time.perf_counter() - t0:.0f} s wall, {100 * arrived.mean():.1f} % arrived, "

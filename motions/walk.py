@@ -163,6 +163,7 @@ class Walk(ElementaryMovement):
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
         v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
         swing, u, walking = self._swing(r, plan_t[:, 0])
+        state.keep("swing", swing)  # for lifted, which the scheduler asks next
         chv = state.character
         x = forward_kinematics(chv, q).astype(float)
         yaw = heading(q[:, 3:7])
@@ -184,8 +185,7 @@ class Walk(ElementaryMovement):
         return {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
 
     def lifted(self, t, state, params):
-        r, ts = state.kept("plan"), np.sqrt(state.ch.body_scale[state.rows % state.ch.num_variants])
-        swing = self._swing(r, self._plan_time((t / ts)[:, None], r, np.asarray(params["steps"], int))[:, 0])[0]
+        swing = state.kept("swing")  # as keys found it this tick
         return np.stack([swing == 0, swing == 1], 1)
 
 

@@ -15,8 +15,9 @@ have ended.
 Parameters: part ``L``'s parameter ``p`` is the compound's ``L.p``; ``Part(m, params={p: v})``
 fixes it instead. ``group={"arms": [L1, L2]}`` sets the equally named, equally typed
 parameters of several parts together as ``arms.p``; ``merge={"time": ["a.time", "b.time"]}``
-puts any equally typed parameters under one name (one alone: a new name for it; domain: the intersection; default: the
-first's). ``defaults={"time": 0.8}`` changes a default. Every parameter keeps a default.
+puts any equally typed parameters under one name (one alone: a new name for it; domain: the
+intersection; default: the first's). ``defaults={"time": 0.8}`` changes a default. Every
+parameter keeps a default.
 
 Checked when built: two parts that drive the same DOF and are not ordered by the tracks and
 syncs (error names both and the DOF); consecutive parts whose final and initial conditions

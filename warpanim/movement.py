@@ -38,7 +38,8 @@ drive it through the ground with up to their full strength and lift the body. Th
 still acts on the motion. Movements without ``swing`` (the default) expect every contact.
 A movement whose swing changes while it runs (a walk: left foot, then right) says at its
 start and at every feedback tick which of its swing groups it lifts now: ``lifted(t, state,
-params)`` returns [n, len(swing)] bool (None, the default: all of them).
+params)`` returns [n, len(swing)] bool (None, the default: all of them). The scheduler asks it
+right after ``keys``, with the same state, so it may read what ``keys`` kept.
 
 Movements written as TOML files are loaded by ``warpanim.load_movement`` (movement_file.py).
 """
