@@ -6,7 +6,7 @@
   --sigma (0.02, 0.05), set down on the ground (wa.dynamics.set_down: the root moved so that the
   lowest support point, a foot's, is 0.5 mm deep, as in quiet standing: no foot starts inside
   the ground), run the library's
-  ``stand`` for --stance-s (60) s; the share upright (pelvis above 0.75 m, not failed) after each
+  ``stand`` for --stance-s (60) s; the share upright (pelvis above 0.75 m times the body scale, not failed) after each
   time. Peer in the same run: the standing pose held by keys alone.
 * walk: N variants, stride U(0.4, 0.8) m per two steps, step time U(0.45, 0.65) s, body scale
   U(0.85, 1.15), set down on the ground, the library's walk_steps (``walk`` with balance and
@@ -46,7 +46,7 @@ from warpanim.motions.walk import SETTLE
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
 
-UPRIGHT_Z = 0.75  # m, pelvis height of an upright humanoid (standing: 0.93 m)
+UPRIGHT_Z = 0.75  # m, pelvis height of an upright humanoid at body scale 1 (standing: 0.93 m), times its scale
 DIRECTIONS = 8
 PHASES = 4
 FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
@@ -56,7 +56,8 @@ WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step
 
 
 def upright(sim):
-    return (sim.q[:, 2] > UPRIGHT_Z) & (sim.status == 0)
+    scale = np.asarray(sim.ch.body_scale)[np.arange(sim.n) % sim.ch.num_variants]
+    return (sim.q[:, 2] > UPRIGHT_Z * scale) & (sim.status == 0)
 
 
 class Compliance:

@@ -203,12 +203,12 @@ class Simulation:
     def upload_keys(self, rows: np.ndarray, keys: dict, q: np.ndarray, qd: np.ndarray, now: np.ndarray,
                     owner: str = ""):
         """Ideal trajectories {dof: (times, values)} (see set_keys) for instances ``rows``, whose
-        q, qd and time (s) are given: one spline fit per DOF on the host, one upload."""
+        q, qd and time (s) are given: one spline fit on the host per number of keys, one upload."""
         ch, n, S = self.ch, len(rows), self.max_keys
         if n == 0 or not keys:
             return
         who = f"{owner}: " if owner else ""
-        dofs, nseg, floats = [], [], np.zeros((n, len(keys), 5 * S + 2), np.float32)
+        dofs, nseg, fits, floats = [], [], {}, np.zeros((n, len(keys), 5 * S + 2), np.float32)
         for c, (dof, (times, values)) in enumerate(keys.items()):
             k = ch.dof_index(dof)
             name = ch.dof_names[k]
@@ -230,14 +230,18 @@ class Simulation:
                 raise ValueError(f"{who}'{name}': key times and values must be finite")
             if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
                 raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
-            p0 = q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]
-            knots, coef = from_state(p0, qd[:, k], times, values)
-            floats[:, c, :K] = now[:, None] + knots[:, :-1]
-            floats[:, c, S:S + 4 * K] = coef.reshape(n, 4 * K)
-            floats[:, c, 5 * S] = values[:, -1]
-            floats[:, c, 5 * S + 1] = now + times[:, -1]
             dofs.append(k)
             nseg.append(K)
+            fits.setdefault(K, []).append((c, k, times, values))
+        for K, group in fits.items():  # one spline fit for all DOFs with K keys
+            cols, ks = [g[0] for g in group], [g[1] for g in group]
+            times, values = np.stack([g[2] for g in group], 1), np.stack([g[3] for g in group], 1)  # [n, d, K]
+            p0, v0 = q[:, ch.jnt_qposadr[ch.dof_jnt[ks]]], qd[:, ks]  # [n, d]
+            knots, coef = from_state(p0.reshape(-1), v0.reshape(-1), times.reshape(-1, K), values.reshape(-1, K))
+            floats[:, cols, :K] = now[:, None, None] + knots[:, :-1].reshape(n, len(ks), K)
+            floats[:, cols, S:S + 4 * K] = coef.reshape(n, len(ks), 4 * K)
+            floats[:, cols, 5 * S] = values[..., -1]
+            floats[:, cols, 5 * S + 1] = now[:, None] + times[..., -1]
         self._write_segments(rows, dofs, nseg, floats)
 
     def _write_segments(self, rows, dofs, nseg, floats):

@@ -3,7 +3,7 @@
 A spline starts from the DOF's current actual state (position and velocity at t = 0, "now")
 and passes through the keys ⟨t_k, p_k⟩; it ends at rest on the last key (end slope 0), as
 DESIGN.md says of the ideal state past the last key. Interior knots are C2: a clamped cubic
-spline, solved for the knot slopes (one small linear system per instance).
+spline, solved for the knot slopes (one tridiagonal system per instance).
 """
 
 from __future__ import annotations
@@ -17,18 +17,23 @@ def clamped_cubic(t: np.ndarray, p: np.ndarray, v0: np.ndarray) -> np.ndarray:
     and end slope 0."""
     h = np.diff(t, axis=1)  # [N, K]
     delta = np.diff(p, axis=1) / h
-    n, K = h.shape
-    # slopes m_0..m_K: m_0 = v0, m_K = 0, interior rows h_j m_{j-1} + 2(h_{j-1}+h_j) m_j + h_{j-1} m_{j+1} = rhs
-    A = np.zeros((n, K + 1, K + 1))
-    rhs = np.zeros((n, K + 1))
-    A[:, 0, 0] = A[:, K, K] = 1.0
-    rhs[:, 0] = v0
-    for j in range(1, K):
-        A[:, j, j - 1] = h[:, j]
-        A[:, j, j] = 2 * (h[:, j - 1] + h[:, j])
-        A[:, j, j + 1] = h[:, j - 1]
-        rhs[:, j] = 3 * (h[:, j] * delta[:, j - 1] + h[:, j - 1] * delta[:, j])
-    m = np.linalg.solve(A, rhs[..., None])[..., 0]
+    K = h.shape[1]
+    # slopes m_0..m_K: m_0 = v0, m_K = 0; interior rows j = 1..K-1 (tridiagonal, diagonally
+    # dominant, solved by the Thomas algorithm): h_j m_{j-1} + 2(h_{j-1}+h_j) m_j + h_{j-1} m_{j+1} = r_j
+    m = np.zeros((len(h), K + 1))
+    m[:, 0] = v0
+    if K > 1:
+        a, b, c = h[:, 1:], 2 * (h[:, :-1] + h[:, 1:]), h[:, :-1]
+        r = 3 * (h[:, 1:] * delta[:, :-1] + h[:, :-1] * delta[:, 1:])
+        r[:, 0] -= a[:, 0] * m[:, 0]
+        cp, rp = np.empty_like(b), np.empty_like(r)
+        cp[:, 0], rp[:, 0] = c[:, 0] / b[:, 0], r[:, 0] / b[:, 0]
+        for j in range(1, K - 1):
+            den = b[:, j] - a[:, j] * cp[:, j - 1]
+            cp[:, j], rp[:, j] = c[:, j] / den, (r[:, j] - a[:, j] * rp[:, j - 1]) / den
+        m[:, K - 1] = rp[:, -1]
+        for j in range(K - 2, 0, -1):
+            m[:, j] = rp[:, j - 1] - cp[:, j - 1] * m[:, j + 1]
     m0, m1 = m[:, :-1], m[:, 1:]
     return np.stack([p[:, :-1], m0, (3 * delta - 2 * m0 - m1) / h, (m0 + m1 - 2 * delta) / h**2], axis=-1)
 
