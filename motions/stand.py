@@ -54,26 +54,46 @@ class Stand(ElementaryMovement):
         return params["time"]
 
     def keys(self, t, state, params):
-        ch = state.character
-        n = len(state.q)
+        ch, n = state.character, len(state.q)
         q, qd = state.q.astype(float), state.qd.astype(float)
         var = np.arange(n) % ch.num_variants
         x = forward_kinematics(ch, q).astype(float)  # [n, nbody, 7]
-        l1, l2, hip_y = segments(ch, var)
-        scale = ch.body_scale[var]
-        feet = {s: ch.body_names.index(f"foot_{s}") for s in "lr"}
-        mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT * scale[:, None]) for b in feet.values()], 0)
-        e = centre_of_mass(ch, x, var)[:, :2] - mid[:, :2]
-        goal = -(params["kp"][:, None] * e + params["kd"][:, None] * qd[:, :2])
-        pelvis = x[:, ch.body_names.index("pelvis"), :2] + goal - e
-        height = REACH * (l1 + l2)  # the ankles below the hips
-        yaw = heading(q[:, 3:7])
-        fwd, left = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
+        l1, l2, _ = segments(ch, var)
+        pelvis = balanced_pelvis(ch, x, qd, var, params["kp"], params["kd"])
         T = np.full((n, 1), LEAD)
         out = {"spine_flex": (T, np.zeros((n, 1))), "spine_bend": (T, np.zeros((n, 1)))}
-        for s in "lr":
-            d = x[:, feet[s], :2] - (pelvis + (SIDE_SIGN[s] * hip_y)[:, None] * left)
-            angles = leg_ik((d * fwd).sum(1), (d * left).sum(1), -height, l1, l2, s)
-            for j, a in zip(JOINTS, angles):
-                out[f"{j}_{s}"] = (T, a[:, None])
+        for dof, a in legs(ch, x, q, var, pelvis, REACH * (l1 + l2)).items():
+            out[dof] = (T, a[:, None])
         return out
+
+
+def balanced_pelvis(ch, x, qd, var, kp, kd):
+    """Where the pelvis should be [n, 2] (world XY, m) for body poses x [n, nbody, 7] and root
+    velocities qd [n, :2] (m/s): moved so that the whole body's CoM goes to -(kp e + kd v) from
+    the middle of the feet, e its offset from there."""
+    scale = ch.body_scale[var]
+    mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT * scale[:, None])
+                   for b in (ch.body_names.index("foot_l"), ch.body_names.index("foot_r"))], 0)
+    e = centre_of_mass(ch, x, var)[:, :2] - mid[:, :2]
+    goal = -(np.asarray(kp)[:, None] * e + np.asarray(kd)[:, None] * qd[:, :2])
+    return x[:, ch.body_names.index("pelvis"), :2] + goal - e
+
+
+def legs(ch, x, q, var, pelvis, height, ankles=None, where=None):
+    """Leg angles {dof: [n]} (rad) for an upright pelvis at XY pelvis [n, 2] facing its heading,
+    the ankles height [n] m below the hips and, in XY, where the feet are (or, for the rows
+    ``where`` [n] (bool) is set, at ``ankles`` [n, 2, 2]: world XY of the left and right ankle),
+    the feet level."""
+    n = len(q)
+    l1, l2, hip_y = segments(ch, var)
+    yaw = heading(q[:, 3:7])
+    fwd, left = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
+    out = {}
+    for k, s in enumerate("lr"):
+        foot = x[:, ch.body_names.index(f"foot_{s}"), :2]
+        if where is not None:
+            foot = np.where(np.asarray(where)[:, None], ankles[:, k], foot)
+        d = foot - (pelvis + (SIDE_SIGN[s] * hip_y)[:, None] * left)
+        angles = leg_ik((d * fwd).sum(1), (d * left).sum(1), -np.broadcast_to(height, (n,)), l1, l2, s)
+        out.update({f"{j}_{s}": a for j, a in zip(JOINTS, angles)})
+    return out

@@ -253,6 +253,29 @@ def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
     assert 0.45 < sim.q[0, 2] < 0.56  # the pelvis on the seat
 
 
+def test_jump_leaves_the_ground_lands_and_stands(lib, device):
+    """Humanoids of body scale 0.9, 1.0 and 1.1 jump at the defaults (the feedback jump), then
+    stand 1 s: each has both feet off the ground for at least 50 ms, its pelvis rises at least
+    3 cm above standing, and it ends upright with no condition failed."""
+    from warpanim.dynamics import set_down
+    from warpanim.scheduler import DONE
+    scale = np.array([0.9, 1.0, 1.1])
+    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+    sim = wa.Simulation(ch, 3, device=device)
+    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((3, ch.nv)))
+    z0 = sim.q[:, 2].copy()
+    sched = wa.Scheduler(sim, CompoundMovement("jump_stand", [[lib["jump"], lib["stand"]]]),
+                         params={"stand.time": 1.0}, tick=0.01)
+    air, top, feet = np.zeros(3), z0.copy(), ch.support_group("feet")
+    while sched.running.any():
+        sched.run(duration=0.01)
+        air += 0.01 * ~sim.support[:, feet].any(1)
+        top = np.maximum(top, sim.q[:, 2])
+    assert list(sched.status) == [DONE] * 3, [sched.why(i) for i in range(3)]
+    assert np.all(air >= 0.05) and np.all(top - z0 >= 0.03), (air, top - z0)
+    assert np.all(sim.q[:, 2] > 0.95 * z0)
+
+
 def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, device):
     """Two humanoids of body scale 0.9 and 1.1 walk six steps of 0.25 m (stride 0.5 m, the gait
     made similar to scale 1 for each) with the library's walk_steps (walk, then stand): both
