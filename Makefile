@@ -9,7 +9,9 @@ BIN := $(VENV)/bin
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
+# build/ is removed first: setuptools reuses build/lib, which keeps files deleted from the tree
 install: $(BIN)/python
+	rm -rf build
 	$(BIN)/python -m pip install -q --disable-pip-version-check ".[test]"
 
 demo: install
