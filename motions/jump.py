@@ -71,22 +71,22 @@ class Jump(ElementaryMovement):
         q, qd = state.q.astype(float), state.qd.astype(float)
         var = np.arange(n) % ch.num_variants
         p = {k: np.asarray(params[k], float) for k in ("depth", "crouch", "hold", "push", "land")}
-        off = p["crouch"] + p["hold"] + p["push"]  # s: take-off as planned
+        start = p["crouch"] + p["hold"]  # s: the push's beginning
+        off = start + p["push"]  # s: take-off as planned
         feet = state.touching("feet")
         if np.all(t == 0):
             state.keep("left", np.zeros(n, bool))  # both feet have left the ground
             state.keep("down", np.full(n, np.inf))  # s: touch-down
         left, down = state.kept("left"), state.kept("down")
-        left = left | ((t > p["crouch"] + p["hold"]) & ~feet)
+        left = left | ((t > start) & ~feet)
         down = np.where(np.isinf(down) & ((left & feet) | (~left & (t >= off + 0.1))), t, down)
         state.keep("left", left)
         state.keep("down", down)
         u = t[:, None] + LEADS  # [n, K]: the keys' times since the start
-        start = (p["crouch"] + p["hold"])[:, None]  # s: the push's beginning
         d, la = p["depth"][:, None], p["land"][:, None]
-        push = np.clip((u - start) / p["push"][:, None], 0.0, 1.0)
+        push = np.clip((u - start[:, None]) / p["push"][:, None], 0.0, 1.0)
         bend = d * smooth(u / p["crouch"][:, None])  # crouch, then hold
-        bend = np.where(u >= start, d * np.cos(0.5 * np.pi * push), bend)  # push: fastest at take-off
+        bend = np.where(u >= start[:, None], d * np.cos(0.5 * np.pi * push), bend)  # push: fastest at take-off
         since = u - down[:, None]
         air = (u >= off[:, None]) & (since < 0)
         bend = np.where(air, AIR * smooth((u - off[:, None]) / 0.1), bend)
@@ -105,11 +105,8 @@ class Jump(ElementaryMovement):
         fwd, side = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
         mid = capture - (MID_FOOT[0] * ch.body_scale[var])[:, None] * fwd  # the ankles' middle
         ankles = np.stack([mid + (SIDE_SIGN[s] * hip_y)[:, None] * side for s in "lr"], 1)
-        flying = ~feet | np.any(air, 1)
-        K = len(LEADS)
-        angles = [legs(ch, x, q, var, pelvis, height[:, k], ankles, flying) for k in range(K)]
-        out = {dof: np.stack([a[dof] for a in angles], 1) for dof in angles[0]}
-        out["spine_flex"], out["spine_bend"] = LEAN * bend, np.zeros((n, K))
-        T = np.broadcast_to(LEADS, (n, K))
+        out = legs(ch, x, q, var, pelvis, height, ankles, ~feet | np.any(air, 1))
+        out["spine_flex"], out["spine_bend"] = LEAN * bend, np.zeros_like(bend)
+        T = np.broadcast_to(LEADS, bend.shape)
         return {dof: (T, v) for dof, v in out.items()}
 

@@ -62,8 +62,8 @@ class Stand(ElementaryMovement):
         pelvis = balanced_pelvis(ch, x, qd, var, params["kp"], params["kd"])
         T = np.full((n, 1), LEAD)
         out = {"spine_flex": (T, np.zeros((n, 1))), "spine_bend": (T, np.zeros((n, 1)))}
-        for dof, a in legs(ch, x, q, var, pelvis, REACH * (l1 + l2)).items():
-            out[dof] = (T, a[:, None])
+        for dof, a in legs(ch, x, q, var, pelvis, REACH * (l1 + l2)[:, None]).items():
+            out[dof] = (T, a)
         return out
 
 
@@ -80,11 +80,12 @@ def balanced_pelvis(ch, x, qd, var, kp, kd):
 
 
 def legs(ch, x, q, var, pelvis, height, ankles=None, where=None):
-    """Leg angles {dof: [n]} (rad) for an upright pelvis at XY pelvis [n, 2] facing its heading,
-    the ankles height [n] m below the hips and, in XY, where the feet are (or, for the rows
-    ``where`` [n] (bool) is set, at ``ankles`` [n, 2, 2]: world XY of the left and right ankle),
-    the feet level."""
-    n = len(q)
+    """Leg angles {dof: [n] or [n, K]} (rad) for an upright pelvis at XY pelvis [n, 2] facing its
+    heading, the ankles height [n] (or [n, K], one pose per column) m below the hips and, in XY,
+    where the feet are (or, for the rows ``where`` [n] (bool) is set, at ``ankles`` [n, 2, 2]:
+    world XY of the left and right ankle), the feet level."""
+    height = np.asarray(height, float)
+    col = (slice(None),) + (None,) * (height.ndim - 1)  # [n] -> broadcast against height
     l1, l2, hip_y = segments(ch, var)
     yaw = heading(q[:, 3:7])
     fwd, left = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
@@ -94,6 +95,6 @@ def legs(ch, x, q, var, pelvis, height, ankles=None, where=None):
         if where is not None:
             foot = np.where(np.asarray(where)[:, None], ankles[:, k], foot)
         d = foot - (pelvis + (SIDE_SIGN[s] * hip_y)[:, None] * left)
-        angles = leg_ik((d * fwd).sum(1), (d * left).sum(1), -np.broadcast_to(height, (n,)), l1, l2, s)
+        angles = leg_ik((d * fwd).sum(1)[col], (d * left).sum(1)[col], -height, l1[col], l2[col], s)
         out.update({f"{j}_{s}": a for j, a in zip(JOINTS, angles)})
     return out
