@@ -20,9 +20,17 @@ corrects them from the state, in the spirit of SIMBICON:
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
   walk frame (m/s; the damping of ``stand``'s balance law);
+* lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing hip_abd turns
+  by ``kf`` rad per m/s of that velocity error, ramped in over the swing, so that the foot lands
+  farther out on the side the body drifts to;
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
-  (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps.
+  (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps;
+* arm swing: each shoulder_flex swings against the leg of its side, by ``arms`` times half the
+  difference of the planned hip flexions, so that the arms take up part of the legs' angular
+  momentum about the vertical, which the stance foot would otherwise have to hold by friction.
+  (So walk keys the shoulders' flexion: point, reach and raise_arms, which key it too, go after
+  the walk, not beside it; wave and greet do not key it.)
 
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
@@ -45,9 +53,10 @@ from warpanim.rotations import heading
 from .gait import DT, SHIFT, com_velocity, corrected, rates
 from .legs import SIDE_SIGN, segments
 
+ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
 LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot",
                                                      "ankle_flex", "ankle_inv"))
-DOFS = LEG_DOFS + ("spine_flex", "spine_bend", "spine_rot")
+DOFS = LEG_DOFS + ("spine_flex", "spine_bend", "spine_rot")  # the plan's columns
 LEADS = 0.02 * np.arange(1, 9)  # s: each tick keys the poses this far ahead
 PLANNED, CYCLE, TAIL = 10, 4, 4  # steps planned at most; the first of the two repeated; steps after them
 SETTLE = 0.3  # s standing at the start before the weight shift
@@ -107,13 +116,17 @@ def planned_steps(steps):
 class Walk(ElementaryMovement):
     name = "walk"
     doc = ("Walk `steps` steps on flat ground, `stride` m per two steps, `step` s each, left foot first, with "
-           "lateral balance and heading feedback; ends standing, feet side by side.")
-    dofs = DOFS
+           "lateral balance, foot placement, heading feedback and arm swing; ends standing, feet side by side.")
+    dofs = DOFS + ARM_DOFS
     params = (Param("steps", "int", (1, 10000), 8, "", "steps to take (the last one closes beside the other foot)"),
               Param("stride", "float", (0.2, 1.0), 0.6, "m", "length of a gait cycle (two steps)"),
               Param("step", "float", (0.4, 0.8), 0.55, "s", "time of one step"),
               Param("kd", "float", (0.0, 1.0), 0.3, "s", "lateral balance: pelvis moved by -kd times the CoM's "
-                    "sideways velocity off the plan"))
+                    "sideways velocity off the plan"),
+              Param("kf", "float", (0.0, 1.0), 0.3, "rad s/m", "foot placement: swing hip abducted by kf times the "
+                    "CoM's sideways velocity off the plan"),
+              Param("arms", "float", (0.0, 2.0), 1.0, "", "arm swing: shoulder flexion against the leg of its side, "
+                    "times half the difference of the hip flexions"))
     swing = ("left_foot", "right_foot")
     initial = Support("feet")
     intermediate = Support("body", present=False)
@@ -169,7 +182,9 @@ class Walk(ElementaryMovement):
         yaw = heading(q[:, 3:7])
         side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
         vy = (com_velocity(chv, q, qd)[:, :2] * side).sum(1)
-        shift = -np.asarray(params["kd"]) * (vy - ts * P.vy[r, g[:, 0]])  # m, the pelvis sideways
+        drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
+        shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
+        place = np.asarray(params["kf"]) * drift * u  # rad, the swing hip's abduction toward the drift
         l1, l2, _ = segments(ch, var)
         col = {d: c for c, d in enumerate(DOFS)}
         for j, s in enumerate("lr"):
@@ -177,12 +192,16 @@ class Walk(ElementaryMovement):
             lean = np.where(stance, sign * shift / (l1 + l2), 0.0)[:, None]
             v[:, :, col[f"hip_abd_{s}"]] -= lean
             v[:, :, col[f"ankle_inv_{s}"]] -= lean
+            v[:, :, col[f"hip_abd_{s}"]] += np.where(swing == j, sign * place, 0.0)[:, None]
             foot = heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7])
             land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
             turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
             v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
         T = np.broadcast_to(LEADS, (n, len(LEADS)))
-        return {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
+        out = {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
+        arm = 0.5 * np.asarray(params["arms"])[:, None] * (v[:, :, col["hip_flex_r"]] - v[:, :, col["hip_flex_l"]])
+        out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
+        return out
 
     def lifted(self, t, state, params):
         swing = state.kept("swing")  # as keys found it this tick
