@@ -125,7 +125,7 @@ class Walk(ElementaryMovement):
                     "sideways velocity off the plan"),
               Param("kf", "float", (0.0, 1.0), 0.3, "rad s/m", "foot placement: swing hip abducted by kf times the "
                     "CoM's sideways velocity off the plan"),
-              Param("arms", "float", (0.0, 2.0), 1.0, "", "arm swing: shoulder flexion against the leg of its side, "
+              Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
                     "times half the difference of the hip flexions"))
     swing = ("left_foot", "right_foot")
     initial = Support("feet")
