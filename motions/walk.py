@@ -32,6 +32,13 @@ corrects them from the state, in the spirit of SIMBICON:
   (So walk keys the shoulders' flexion: point, reach and raise_arms, which key it too, go after
   the walk, not beside it; wave and greet do not key it.)
 
+Its plan runs on a clock of its own: each tick the clock advances at a rate of 1 - lag /
+CLOCK_TAU (0.5 to 1.5), lag being how long (s) the CoM's progress along the heading trails the
+plan's at that clock. So a body that a landing has braked is not sent on into a plan that has
+left it behind: its swing foot lands later, where the body can still vault over it. The clock
+is never ahead of the movement's time and at most MAX_LAG behind it, and after the last step it
+catches up at twice the rate, so that the walk still ends standing at its nominal duration.
+
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
 after the last step closes beside the other foot; follow it with ``stand``.
@@ -51,7 +58,7 @@ from warpanim.params import Param
 from warpanim.rotations import heading
 
 from .gait import DT, SHIFT, com_velocity, corrected, rates
-from .legs import SIDE_SIGN, segments
+from .legs import SIDE_SIGN, centre_of_mass, segments
 
 ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
 LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot",
@@ -62,12 +69,14 @@ PLANNED, CYCLE, TAIL = 10, 4, 4  # steps planned at most; the first of the two r
 SETTLE = 0.3  # s standing at the start before the weight shift
 END = 1.0  # s after the last step
 HEADING_MAX = 0.25  # rad
+CLOCK_TAU, MAX_LAG = 0.2, 0.6  # s: the walk's clock slows by lag / CLOCK_TAU, and trails by at most MAX_LAG
 
 
 class GaitPlans:
     """Plans by key, stacked for gathering: poses Q [plans, G, len(DOFS)] (rad, on the grid DT),
-    the CoM's sideways velocity vy [plans, G] (m/s) and per plan t0, T, Tss (s), N (steps) and
-    len (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
+    the CoM's sideways velocity vy [plans, G] (m/s) and forward progress from the start cx
+    [plans, G] (m), and per plan t0, T, Tss (s), N (steps), half (m, a step's length) and len
+    (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
     lengths / s, times / sqrt(s); at equal density the dynamics of a body scaled by s is that of
     the body at scale 1 on those scales), so their times and velocities are at scale 1."""
 
@@ -95,13 +104,15 @@ class GaitPlans:
                 for i, key in enumerate(missing[c:c + self.CHUNK]):
                     g = int(np.ceil(plan.end[i] / DT)) + 1
                     self.index[key] = len(self.rows)
-                    self.rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32), plan.t0,
-                                      plan.T[i], plan.Tss[i], plan.N[i]))
+                    self.rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32),
+                                      (plan.com[i, :g, 0] - plan.com[i, 0, 0]).astype(np.float32), plan.t0,
+                                      plan.T[i], plan.Tss[i], plan.N[i], key[2] / 2))
             G = max(len(r[0]) for r in self.rows)
             pad = lambda a: np.concatenate([a, np.repeat(a[-1:], G - len(a), 0)])  # noqa: E731
             self.Q = np.stack([pad(r[0]) for r in self.rows])
             self.vy = np.stack([pad(r[1]) for r in self.rows])
-            self.t0, self.T, self.Tss, self.N = (np.array([r[k] for r in self.rows]) for k in range(2, 6))
+            self.cx = np.stack([pad(r[2]) for r in self.rows])
+            self.t0, self.T, self.Tss, self.N, self.half = (np.array([r[k] for r in self.rows]) for k in range(3, 8))
             self.len = np.array([len(r[0]) for r in self.rows])
         return np.array([self.index[k] for k in keys], int)
 
@@ -142,7 +153,7 @@ class Walk(ElementaryMovement):
     def _plan_time(self, u, r, steps):
         """Plan times [n, K] for walk times u [n, K] (s since the start, at the plan's scale) of
         instances on plans r [n] walking ``steps`` [n]: steps past the plan's CYCLE repeat its two
-        steps there."""
+        steps there; and how many steps the walk is ahead of the plan's poses there [n, K]."""
         P = self.plans
         t0, T, N = P.t0[r, None], P.T[r, None], P.N[r, None]
         S = np.asarray(steps)[:, None]
@@ -151,7 +162,7 @@ class Walk(ElementaryMovement):
         repeat = (S > N) & (k >= CYCLE + 2) & (k < S - TAIL)
         pk = np.where(repeat, CYCLE + k % 2, np.where(k >= S - TAIL, k - (S - N), k))
         plan_t = np.where(k < 0, u, np.where(k >= S, t0 + N * T + (u - t0 - S * T), t0 + pk * T + tau))
-        return plan_t
+        return plan_t, np.where(k < 0, 0, np.where(k >= S, S - N, k - pk))
 
     def _swing(self, r, plan_t):
         """At plan times plan_t [n] of plans r [n]: the swing foot [n] (0 left, 1 right, -1 none),
@@ -167,18 +178,23 @@ class Walk(ElementaryMovement):
         q, qd = state.q.astype(float), state.qd.astype(float)
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
+        chv = state.character
+        x = forward_kinematics(chv, q).astype(float)
+        com = centre_of_mass(ch, x, var)[:, :2]
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
-            state.keep("plan", self.plans.get(state.character, params["stride"], params["step"], planned_steps(steps)))
+            state.keep("plan", self.plans.get(chv, params["stride"], params["step"], planned_steps(steps)))
             state.keep("heading", heading(q[:, 3:7]))
+            state.keep("origin", com)
+            state.keep("clock", np.zeros(n))
+            state.keep("ticked", np.zeros(n))
         r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
         ts = np.sqrt(ch.body_scale[var])  # the plan's time scale
-        plan_t = self._plan_time((t[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
+        clock = self._clock(t, state, r, steps, ts, com, goal, ch.body_scale[var])
+        plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
         v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
         swing, u, walking = self._swing(r, plan_t[:, 0])
         state.keep("swing", swing)  # for lifted, which the scheduler asks next
-        chv = state.character
-        x = forward_kinematics(chv, q).astype(float)
         yaw = heading(q[:, 3:7])
         side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
         vy = (com_velocity(chv, q, qd)[:, :2] * side).sum(1)
@@ -202,6 +218,27 @@ class Walk(ElementaryMovement):
         arm = 0.5 * np.asarray(params["arms"])[:, None] * (v[:, :, col["hip_flex_r"]] - v[:, :, col["hip_flex_l"]])
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
+
+    def _clock(self, t, state, r, steps, ts, com, goal, scale):
+        """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]
+        whose CoM is at com [n, 2] (world XY, m), heading goal [n], body scale ``scale`` [n]:
+        advanced since the last tick at a rate of 1 - lag / CLOCK_TAU (0.5 to 1.5), lag the time
+        (s) by which the CoM's progress along the heading trails the plan's at the clock; never
+        ahead of t nor more than MAX_LAG behind it, and at twice the rate after the last step
+        until it has caught up."""
+        P = self.plans
+        clock, ticked = state.kept("clock"), state.kept("ticked")
+        plan_t, repeated = (a[:, 0] for a in self._plan_time(clock[:, None] / ts[:, None], r, steps))
+        g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r] - 1)
+        planned = P.cx[r, g] + repeated * P.half[r]  # m at scale 1
+        walked = ((com - state.kept("origin")) * np.stack([np.cos(goal), np.sin(goal)], 1)).sum(1) / scale
+        lag = (planned - walked) * P.T[r] / P.half[r]  # s at scale 1
+        done = plan_t >= P.t0[r] + P.N[r] * P.T[r]
+        rate = np.where(done, 2.0, np.clip(1.0 - lag / CLOCK_TAU, 0.5, 1.5))
+        clock = np.clip(clock + (t - ticked) * rate, t - MAX_LAG, t)
+        state.keep("clock", clock)
+        state.keep("ticked", t)
+        return clock
 
     def lifted(self, t, state, params):
         swing = state.kept("swing")  # as keys found it this tick

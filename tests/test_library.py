@@ -280,15 +280,25 @@ def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, devic
     """Two humanoids of body scale 0.9 and 1.1 walk six steps of 0.25 m (stride 0.5 m, the gait
     made similar to scale 1 for each) with the library's walk_steps (walk, then stand): both
     finish with no condition failed, standing, five steps ahead (the last one closes beside the
-    other foot), on their line and facing where they set out."""
+    other foot), on their line and facing where they set out. Their arms swing against the legs:
+    each shoulder's flexion follows the other hip's flexion less its own."""
     from warpanim.dynamics import set_down
     from warpanim.rotations import heading
     from warpanim.scheduler import DONE
     ch = wa.load_character("humanoid").with_variants(body_scale=[0.9, 1.1])
     sim = wa.Simulation(ch, 2, device=device)
     sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((2, ch.nv)))
-    sched = wa.Scheduler(sim, lib["walk_steps"], params={"steps": 6, "stride": 0.5, "step": 0.55}, tick=0.01).run()
+    sched = wa.Scheduler(sim, lib["walk_steps"], params={"steps": 6, "stride": 0.5, "step": 0.55}, tick=0.01)
+    adr = {d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in ("hip_flex_l", "hip_flex_r", "shoulder_flex_l")}
+    seen = []
+    while sched.running.any():
+        sched.run(duration=0.05)
+        seen.append(sim.q[:, list(adr.values())])
     assert list(sched.status) == [DONE, DONE], [sched.why(i) for i in range(2)]
+    seen = np.array(seen)  # [frames, 2, 3]
+    for i in range(2):
+        legs, arm = seen[:, i, 1] - seen[:, i, 0], seen[:, i, 2]
+        assert np.corrcoef(legs, arm)[0, 1] > 0.8 and np.ptp(arm) > 0.3, (np.corrcoef(legs, arm)[0, 1], np.ptp(arm))
     q = sim.q
     assert np.all(q[:, 2] > 0.97 * ch.rest_pose()[:, 2])  # standing straight again
     assert np.all(np.abs(q[:, 0] - 5 * 0.25) < 0.15), q[:, 0]
@@ -306,7 +316,7 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     r = walk.plans.get(ch, np.array([0.6]), np.array([0.55]), planned_steps(np.array([steps])))
     P = walk.plans
     t = np.arange(0.0, float(walk.duration({"steps": np.array([steps]), "step": np.array([0.55])})[0]), DT)
-    g = np.round(walk._plan_time(t[None], r, np.array([steps]))[0] / DT).astype(int)
+    g = np.round(walk._plan_time(t[None], r, np.array([steps]))[0][0] / DT).astype(int)
     assert g.max() < P.len[r[0]]
     swing, _, _ = walk._swing(np.repeat(r, len(t)), g * DT)
     phases = swing[np.r_[True, np.diff(swing) != 0]]
