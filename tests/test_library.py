@@ -324,3 +324,31 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     own = np.abs(np.diff(P.Q[r[0], :P.len[r[0]]], axis=0)).max(0)  # per DOF, rad per grid point
     walked = np.abs(np.diff(P.Q[r[0], g], axis=0)).max(0)
     assert np.all(walked <= own + 0.02), (walked - own).max()
+
+
+def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
+    """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
+    the time by which the CoM's progress trails the plan's at the clock; at twice the rate after
+    the plan's last step; never ahead of the movement's time nor more than MAX_LAG behind it."""
+    from warpanim.motions.gait import DT
+    from warpanim.motions.walk import CLOCK_TAU, MAX_LAG
+    walk, n = lib["walk"], 6
+    steps = np.full(n, 8)
+    r = walk.plans.get(ch, np.full(n, 0.6), np.full(n, 0.55), steps)
+    P = walk.plans
+    t_last, t = 2.0, 2.01  # s: the last tick, this one
+    clock = np.array([1.7, 1.7, 1.7, 1.7, 1.35, 1.7])
+    clock[3] = P.t0[r[3]] + 8 * 0.55 + 0.1  # past the plan's last step
+    clock[5] = t - 0.001  # just behind the movement's time
+    lag = np.array([0.1, -0.1, 1.0, 0.0, 0.0, -0.5])  # s
+    planned = P.cx[r, np.round(clock / DT).astype(int)]
+    com = np.stack([planned - lag * P.half[r] / P.T[r], np.zeros(n)], 1)  # the walk heading +x, scale 1
+    state = MovementState(ch, np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), None, np.full(n, t))
+    for name, value in (("origin", np.zeros((n, 2))), ("clock", clock), ("ticked", np.full(n, t_last))):
+        state.keep(name, value)
+    got = walk._clock(np.full(n, t), state, r, steps, np.ones(n), com, np.zeros(n), np.ones(n))
+    rate = np.array([1 - 0.1 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5])
+    expect = np.clip(clock + 0.01 * rate, t - MAX_LAG, t)
+    assert expect[4] == t - MAX_LAG and expect[5] == t  # the two bounds are what those rows test
+    np.testing.assert_allclose(got, expect, atol=1e-6)
+    np.testing.assert_allclose(state.kept("clock"), got)
