@@ -31,8 +31,8 @@ from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading
 
-from .legs import SIDE_SIGN, centre_of_mass
-from .stand import LEGS, MID_FOOT, REACH, balanced_pelvis, legs, segments
+from .legs import REACH, SIDE_SIGN, centre_of_mass, segments
+from .stand import LEGS, MID_FOOT, balanced_pelvis, legs
 
 LEADS = 0.02 * np.arange(1, 6)  # s: each tick keys the jump this far ahead
 LEAN = 0.5  # rad of trunk lean (spine_flex) per rad of the knees' bend

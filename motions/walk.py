@@ -189,7 +189,7 @@ class Walk(ElementaryMovement):
             state.keep("ticked", np.zeros(n))
         r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
         ts = np.sqrt(ch.body_scale[var])  # the plan's time scale
-        clock = self._clock(t, state, r, steps, ts, com, goal, ch.body_scale[var])
+        clock = self._clock(t, state, r, steps, com, goal, ch.body_scale[var])
         plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
         v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
@@ -219,7 +219,7 @@ class Walk(ElementaryMovement):
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
 
-    def _clock(self, t, state, r, steps, ts, com, goal, scale):
+    def _clock(self, t, state, r, steps, com, goal, scale):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]
         whose CoM is at com [n, 2] (world XY, m), heading goal [n], body scale ``scale`` [n]:
         advanced since the last tick at a rate of 1 - lag / CLOCK_TAU (0.5 to 1.5), lag the time
@@ -228,7 +228,7 @@ class Walk(ElementaryMovement):
         until it has caught up."""
         P = self.plans
         clock, ticked = state.kept("clock"), state.kept("ticked")
-        plan_t, repeated = (a[:, 0] for a in self._plan_time(clock[:, None] / ts[:, None], r, steps))
+        plan_t, repeated = (a[:, 0] for a in self._plan_time((clock / np.sqrt(scale))[:, None], r, steps))
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r] - 1)
         planned = P.cx[r, g] + repeated * P.half[r]  # m at scale 1
         walked = ((com - state.kept("origin")) * np.stack([np.cos(goal), np.sin(goal)], 1)).sum(1) / scale

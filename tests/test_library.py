@@ -346,7 +346,7 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     state = MovementState(ch, np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), None, np.full(n, t))
     for name, value in (("origin", np.zeros((n, 2))), ("clock", clock), ("ticked", np.full(n, t_last))):
         state.keep(name, value)
-    got = walk._clock(np.full(n, t), state, r, steps, np.ones(n), com, np.zeros(n), np.ones(n))
+    got = walk._clock(np.full(n, t), state, r, steps, com, np.zeros(n), np.ones(n))
     rate = np.array([1 - 0.1 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5])
     expect = np.clip(clock + 0.01 * rate, t - MAX_LAG, t)
     assert expect[4] == t - MAX_LAG and expect[5] == t  # the two bounds are what those rows test
