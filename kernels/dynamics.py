@@ -74,6 +74,7 @@ class Model:
     sp_body: wp.array(dtype=int)
     sp_pos: wp.array2d(dtype=wp.vec3)  # [V, nsp] centre in the body frame, m
     sp_radius: wp.array2d(dtype=float)  # [V, nsp] m
+    body_scale: wp.array(dtype=float)  # [V] each variant's uniform scale (Character.with_variants)
 
 
 @wp.struct
@@ -525,6 +526,7 @@ def make_model(ch, device) -> Model:
     m.sp_body = i32(ch.support_body if m.nsp else [0])
     m.sp_pos = f32(ch.support_pos if m.nsp else np.zeros((1, 1, 3)), wp.vec3)
     m.sp_radius = f32(ch.support_radius if m.nsp else np.zeros((1, 1)))
+    m.body_scale = f32(ch.body_scale)
     return m
 
 

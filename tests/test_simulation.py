@@ -612,6 +612,30 @@ def test_scaled_variants_stand_on_the_ground(humanoid, device):
     np.testing.assert_allclose(sim.q[:, 2], humanoid.rest_pose()[0, 2] * np.array([0.85, 1.15]), atol=5e-3)
 
 
+def test_a_scaled_variants_contact_is_the_unscaled_ones_on_its_own_scales(humanoid, device):
+    """Contact stiffness x s^2 and damping x s^2.5 for body scale s (ContactParams): a variant
+    pressed into the ground, tilted and moving as the unscaled one does on its own length (s) and
+    time (sqrt(s)) scales gets the unscaled one's contact forces times s^3 (as its weight) and
+    torques times s^4, normal and tangential, on every support point."""
+    from warpanim.dynamics import set_down
+    s = 0.8
+    ch = humanoid.with_variants(body_scale=[1.0, s])
+    q = np.repeat(set_down(humanoid, humanoid.rest_pose(), 5e-4), 2, 0)
+    q[:, 2] -= 0.003
+    q[:, 3:7] = [0.9998, 0.015, -0.01, 0.0]
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    qd = np.repeat(np.random.default_rng(4).normal(0.0, 0.3, (1, humanoid.nv)), 2, 0)
+    q[1, :3] *= s  # lengths x s, linear velocities x sqrt(s), angular ones / sqrt(s)
+    qd[1, :3] *= np.sqrt(s)
+    qd[1, 3:] /= np.sqrt(s)
+    sim = wa.Simulation(ch, 2, device=device)
+    sim.set_state(q, qd)
+    f = sim.contact  # [2, nsp, 6], of the state set
+    assert (np.abs(f[0, :, 2]) > 1.0).sum() >= 4 and np.abs(f[0, :, :2]).max() > 1.0
+    np.testing.assert_allclose(f[1, :, :3], s ** 3 * f[0, :, :3], rtol=1e-3, atol=1e-3 * np.abs(f[0, :, :3]).max())
+    np.testing.assert_allclose(f[1, :, 3:], s ** 4 * f[0, :, 3:], rtol=1e-3, atol=1e-3 * np.abs(f[0, :, 3:]).max())
+
+
 @pytest.mark.parametrize("n, sms, block", [(8192, 132, 32), (16896, 132, 128), (65536, 132, 256),
                                            (100, 132, 32), (8192, 16, 256)])
 def test_default_block_dim_gives_every_sm_a_block(monkeypatch, n, sms, block):

@@ -323,7 +323,8 @@ class Character:
         equal density, masses by s^3 and inertias by s^5, and muscle strength (joint torque) by
         s^3: a muscle's force grows with its cross-section (s^2), its moment arm with s. (Gravity's
         torques grow by s^4, so a larger body is still a little weaker for its weight, as people
-        are.) mass_scale scales masses and inertias; strength_scale scales muscle strength on top.
+        are.) Its contact stiffness and damping scale too (ContactParams). mass_scale scales masses
+        and inertias; strength_scale scales muscle strength on top.
         Each is a scalar or an array of shape [V].
         """
         arrays = [np.atleast_1d(np.asarray(a, float)) for a in (body_scale, mass_scale, strength_scale)
