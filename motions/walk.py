@@ -22,7 +22,11 @@ corrects them from the state, in the spirit of SIMBICON:
   walk frame (m/s; the damping of ``stand``'s balance law);
 * lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing hip_abd turns
   by ``kf`` rad per m/s of that velocity error, ramped in over the swing, so that the foot lands
-  farther out on the side the body drifts to;
+  farther out on the side the body drifts to; and it turns back by ``roll`` times the pelvis'
+  roll (its left side up, rad), so that the swing leg keeps its sideways direction in the world
+  (SIMBICON controls the swing hip in the world frame); otherwise a pelvis that rolls, as when a
+  sideways push tilts the body over its stance foot, turns the swing leg with it, and the foot
+  lands in under the body instead of out beyond it;
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
   (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps;
@@ -55,7 +59,7 @@ from warpanim.conditions import Elapsed, Support
 from warpanim.dynamics import forward_kinematics, set_down
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
-from warpanim.rotations import heading
+from warpanim.rotations import heading, qrot
 
 from .gait import DT, SHIFT, com_velocity, corrected, rates
 from .legs import SIDE_SIGN, centre_of_mass, segments
@@ -136,6 +140,8 @@ class Walk(ElementaryMovement):
                     "sideways velocity off the plan"),
               Param("kf", "float", (0.0, 1.0), 0.3, "rad s/m", "foot placement: swing hip abducted by kf times the "
                     "CoM's sideways velocity off the plan"),
+              Param("roll", "float", (0.0, 1.0), 1.0, "", "swing hip abduction less roll times the pelvis' roll, so "
+                    "that the swing leg keeps its sideways direction in the world"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
                     "times half the difference of the hip flexions"))
     swing = ("left_foot", "right_foot")
@@ -200,7 +206,9 @@ class Walk(ElementaryMovement):
         vy = (com_velocity(chv, q, qd)[:, :2] * side).sum(1)
         drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
         shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
-        place = np.asarray(params["kf"]) * drift * u  # rad, the swing hip's abduction toward the drift
+        roll = np.arcsin(np.clip(qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))[:, 2], -1.0, 1.0))  # rad, left side up
+        # rad: the swing hip's abduction toward the drift, less the pelvis' roll
+        place = np.asarray(params["kf"]) * drift * u - np.asarray(params["roll"]) * roll
         l1, l2, _ = segments(ch, var)
         col = {d: c for c, d in enumerate(DOFS)}
         for j, s in enumerate("lr"):

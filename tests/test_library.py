@@ -326,6 +326,29 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     assert np.all(walked <= own + 0.02), (walked - own).max()
 
 
+def test_the_walks_swing_hip_keeps_its_sideways_direction_when_the_pelvis_rolls(lib, ch):
+    """Mid-swing of the first step (the left foot's), a pelvis rolled by 0.05 rad (left side up)
+    gets the left hip's abduction keyed ``roll`` times 0.05 rad lower than an upright one, at
+    every lead time, so that the swing leg keeps its direction in the world; the right (stance)
+    hip's abduction is the upright one's."""
+    from warpanim.motions.gait import SHIFT
+    from warpanim.motions.walk import SETTLE
+    walk, n, roll = lib["walk"], 3, np.array([0.0, 1.0, 0.5])
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    params["roll"] = roll
+    q = np.repeat(ch.rest_pose(), n, 0)
+    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, np.zeros(n))
+    walk.keys(np.zeros(n), state, params)
+    t = np.full(n, SETTLE + SHIFT + 0.251)  # s: about half the first step's single support (0.495 s)
+    q[1:, 3:7] = [np.cos(0.025), np.sin(0.025), 0.0, 0.0]
+    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, t, memo=state.memo)
+    keys = walk.keys(t, state, params)
+    np.testing.assert_array_equal(state.kept("swing"), [0, 0, 0])
+    left, right = keys["hip_abd_l"][1], keys["hip_abd_r"][1]  # [n, leads]
+    np.testing.assert_allclose(left[1:] - left[0], -0.05 * roll[1:, None] * np.ones_like(left[1:]), atol=1e-5)
+    np.testing.assert_allclose(right[1:], np.broadcast_to(right[0], right[1:].shape), atol=1e-5)
+
+
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
     the time by which the CoM's progress trails the plan's at the clock; at twice the rate after
