@@ -78,7 +78,7 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
     # the scene's contact is for body scale 1; a variant of scale L gets stiffness x L^2 and
     # damping x L^2.5, so that its contact is the unscaled one's on its own length and time scales
     ks = m.body_scale[v] * m.body_scale[v]
-    kd = ks * wp.sqrt(m.body_scale[v])
+    cs = ks * wp.sqrt(m.body_scale[v])
     for s in range(m.nsp):
         b = m.sp_body[s]
         center = d.xpos[b, i] + wp.quat_rotate(d.xquat[b, i], m.sp_pos[v, s])
@@ -94,12 +94,12 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
             cv = d.cvel[b, i]
             vel = wp.spatial_bottom(cv) + wp.cross(wp.spatial_top(cv), p - d.xorigin[m.body_root[b], i])
             vn = wp.dot(vel, n)
-            fn = wp.max(ks * c.stiffness * depth - kd * c.damping * vn, 0.0)
+            fn = wp.max(ks * c.stiffness * depth - cs * c.damping * vn, 0.0)
             if support[i, s] == 0:
                 anchor[i, s] = p
             x = p - anchor[i, s]
             x = x - n * wp.dot(x, n)
-            ft = -ks * c.tangent_stiffness * x - kd * c.tangent_damping * (vel - n * vn)
+            ft = -ks * c.tangent_stiffness * x - cs * c.tangent_damping * (vel - n * vn)
             limit = c.friction * fn
             f = wp.length(ft)
             if f > limit:

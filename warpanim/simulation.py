@@ -42,9 +42,9 @@ class ContactParams:
     Stiffnesses and dampings are for body scale 1: a variant of body scale s (Character.
     with_variants) gets them times s^2 and s^2.5, so that its contact is the unscaled one's on its
     own length and time scales (s, sqrt(s)): the same sinkage for its size under its own weight,
-    the same damping ratio. (Unscaled, a small body's light feet chatter on contact springs made
-    for heavier ones, and a large body sinks in and rocks: of 128 walk variants over 25 s, 22
-    fell, 15 of them at scales below 0.95; scaled, 13 and 9.)
+    the same damping ratio. (Unscaled, small bodies' light feet chattered on springs made for
+    heavier ones: of 128 walk variants over 25 s, 22 fell, 15 of them at scales below 0.95;
+    scaled, 13 and 9. Softer springs for every body helped the small and felled the large.)
     """
 
     stiffness: float = 1.0e5  # N/m per support point
