@@ -194,8 +194,9 @@ class Walk(ElementaryMovement):
             state.keep("clock", np.zeros(n))
             state.keep("ticked", np.zeros(n))
         r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
-        ts = np.sqrt(ch.body_scale[var])  # the plan's time scale
-        clock = self._clock(t, state, r, steps, com, goal, ch.body_scale[var])
+        scale = ch.body_scale[var]
+        ts = np.sqrt(scale)  # the plan's time scale
+        clock = self._clock(t, state, r, steps, com, goal, scale)
         plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
         v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]

@@ -345,8 +345,8 @@ def test_the_walks_swing_hip_keeps_its_sideways_direction_when_the_pelvis_rolls(
     keys = walk.keys(t, state, params)
     np.testing.assert_array_equal(state.kept("swing"), [0, 0, 0])
     left, right = keys["hip_abd_l"][1], keys["hip_abd_r"][1]  # [n, leads]
-    np.testing.assert_allclose(left[1:] - left[0], -0.05 * roll[1:, None] * np.ones_like(left[1:]), atol=1e-5)
-    np.testing.assert_allclose(right[1:], np.broadcast_to(right[0], right[1:].shape), atol=1e-5)
+    np.testing.assert_allclose(left[1:] - left[0], np.repeat(-0.05 * roll[1:, None], left.shape[1], 1), atol=1e-5)
+    np.testing.assert_allclose(right[1:] - right[0], 0.0, atol=1e-5)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
