@@ -22,11 +22,13 @@ corrects them from the state, in the spirit of SIMBICON:
   walk frame (m/s; the damping of ``stand``'s balance law);
 * lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing hip_abd turns
   by ``kf`` rad per m/s of that velocity error, ramped in over the swing, so that the foot lands
-  farther out on the side the body drifts to; and it turns back by ``roll`` times the pelvis'
-  roll (its left side up, rad), so that the swing leg keeps its sideways direction in the world
-  (SIMBICON controls the swing hip in the world frame); otherwise a pelvis that rolls, as when a
-  sideways push tilts the body over its stance foot, turns the swing leg with it, and the foot
-  lands in under the body instead of out beyond it;
+  farther out on the side the body drifts to; by ``recover`` rad per m/s more for the part of
+  the error beyond RECOVER_FROM, which a push brings (in unpushed walks 99 % of the swings' ticks
+  stay below 0.07 m/s, where a steeper slope throughout costs walks); and it turns back by
+  ``roll`` times the pelvis' roll (its left side up, rad), so that the swing leg keeps its
+  sideways direction in the world (SIMBICON controls the swing hip in the world frame);
+  otherwise a pelvis that rolls, as when a sideways push tilts the body over its stance foot,
+  turns the swing leg with it, and the foot lands in under the body instead of out beyond it;
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
   (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps;
@@ -74,6 +76,7 @@ SETTLE = 0.3  # s standing at the start before the weight shift
 END = 1.0  # s after the last step
 HEADING_MAX = 0.25  # rad
 CLOCK_TAU, MAX_LAG = 0.2, 0.6  # s: the walk's clock slows by lag / CLOCK_TAU, and trails by at most MAX_LAG
+RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
 
 
 class GaitPlans:
@@ -140,6 +143,8 @@ class Walk(ElementaryMovement):
                     "sideways velocity off the plan"),
               Param("kf", "float", (0.0, 1.0), 0.3, "rad s/m", "foot placement: swing hip abducted by kf times the "
                     "CoM's sideways velocity off the plan"),
+              Param("recover", "float", (0.0, 2.0), 0.6, "rad s/m", "push recovery: swing hip abducted by recover "
+                    "times the part of that velocity beyond 0.1 m/s, on top of kf"),
               Param("roll", "float", (0.0, 1.0), 1.0, "", "swing hip abduction less roll times the pelvis' roll, so "
                     "that the swing leg keeps its sideways direction in the world"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
@@ -208,8 +213,10 @@ class Walk(ElementaryMovement):
         drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
         shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
         roll = np.arcsin(np.clip(qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))[:, 2], -1.0, 1.0))  # rad, left side up
-        # rad: the swing hip's abduction toward the drift, less the pelvis' roll
-        place = np.asarray(params["kf"]) * drift * u - np.asarray(params["roll"]) * roll
+        # rad: the swing hip's abduction toward the drift, steeper beyond RECOVER_FROM, less the pelvis' roll
+        beyond = np.sign(drift) * np.maximum(np.abs(drift) - RECOVER_FROM, 0.0)
+        place = (np.asarray(params["kf"]) * drift + np.asarray(params["recover"]) * beyond) * u \
+            - np.asarray(params["roll"]) * roll
         l1, l2, _ = segments(ch, var)
         col = {d: c for c, d in enumerate(DOFS)}
         for j, s in enumerate("lr"):

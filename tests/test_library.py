@@ -349,6 +349,32 @@ def test_the_walks_swing_hip_keeps_its_sideways_direction_when_the_pelvis_rolls(
     np.testing.assert_allclose(right[1:] - right[0], 0.0, atol=1e-5)
 
 
+def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_recover_from(lib, ch):
+    """Mid-swing of the first step, a CoM moving sideways by d m/s off the plan's velocity gets
+    the swing (left) hip's abduction keyed u (kf d + recover sign(d) max(|d| - RECOVER_FROM, 0))
+    rad above that of a body on the plan's velocity, u the share of the single support gone."""
+    from warpanim.motions.gait import DT, SHIFT
+    from warpanim.motions.walk import RECOVER_FROM, SETTLE
+    walk, d = lib["walk"], np.array([0.0, 0.05, 0.25, -0.4])
+    n = len(d)
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    q = np.repeat(ch.rest_pose(), n, 0)
+    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, np.zeros(n))
+    walk.keys(np.zeros(n), state, params)
+    t = np.full(n, SETTLE + SHIFT + 0.251)  # s: the body stands still, so the walk's clock is t
+    r = state.kept("plan")
+    plan_t = walk._plan_time(t[:, None], r, params["steps"].astype(int))[0][:, 0]
+    swing, u, _ = walk._swing(r, plan_t)
+    qd = np.zeros((n, ch.nv))
+    qd[:, 1] = walk.plans.vy[r, np.round(plan_t / DT).astype(int)] + d  # the root's, so the CoM's too
+    state = MovementState(ch, q, qd, None, t, memo=state.memo)
+    left = walk.keys(t, state, params)["hip_abd_l"][1]  # [n, leads]
+    np.testing.assert_array_equal(swing, 0)
+    assert 0.3 < u[0] < 0.7
+    place = u * (params["kf"] * d + params["recover"] * np.sign(d) * np.maximum(np.abs(d) - RECOVER_FROM, 0.0))
+    np.testing.assert_allclose(left[1:] - left[0], np.repeat(place[1:, None], left.shape[1], 1), atol=1e-5)
+
+
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
     the time by which the CoM's progress trails the plan's at the clock; at twice the rate after
