@@ -52,7 +52,7 @@ PHASES = 4
 FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
-WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step
+WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
 
 
 def upright(sim):
@@ -150,11 +150,11 @@ def push(n_phase, dev, force):
     """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
     (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5)."""
     n = DIRECTIONS * PHASES * n_phase
-    sim, sched, (_, step, _) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
+    sim, sched, (_, step, scale) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
     ph = np.tile(np.repeat(np.arange(PHASES), n_phase), DIRECTIONS)
     ang = 2 * np.pi * d / DIRECTIONS
-    start = WALK_T0 + (4 + 2 * ph / PHASES) * step
+    start = WALK_T0 * np.sqrt(scale) + (4 + 2 * ph / PHASES) * step  # the walk's start takes sqrt(scale) times WALK_T0
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     sched.run(duration=float(start.max() + AFTER_S))

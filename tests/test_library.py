@@ -176,14 +176,16 @@ def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, dev
     assert len(ends) == 2 and np.all(ends["time"] >= 0.7)  # at least `time` after its start at 0.2 s
     k = ch.dof_index("elbow_flex_r")
     elbow = lambda: sim.q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]  # noqa: E731
-    assert np.all(elbow() > 2.5)  # folded by the fall, near its limit of 2.62 rad, the arm under the body
+    fallen = elbow().copy()  # where the fall left it
+    assert np.all(np.abs(fallen - 1.2) > 0.5)
     sim.set_keys("elbow_flex_r", [0.5], np.full((2, 1), 1.2))
-    extensor = []
+    puller = np.where(fallen < 1.2, 0, 1)  # the flexor (0) or the extensor (1), toward the key
+    strain = []
     for _ in range(16):
         sim.step(50)
-        extensor.append(sim.strain[:, k, 1].copy())
-    assert np.max(extensor, 0).min() > 0.9  # the extensor pulls, at full strain,
-    np.testing.assert_allclose(elbow(), 1.2, atol=0.01)  # and brings the elbow to its key
+        strain.append(sim.strain[np.arange(2), k, puller].copy())
+    assert np.max(strain, 0).min() > 0.9  # the muscle toward the key pulls, at full strain,
+    np.testing.assert_allclose(elbow(), 1.2, atol=0.01)  # and brings the elbow to it
     assert sim.strain[:, ch.dof_index("knee_flex_r")].max() == 0.0  # the others stay limp
 
 

@@ -75,7 +75,7 @@
           <geom name="shin_l" type="capsule" fromto="0 0 -0.04 0 0 -0.376244" size="0.05"/>
           <body name="foot_l" pos="0 0 -0.436244">
             <inertial pos="0.0642817 0 -0.0341758" mass="0.959" diaginertia="0.000992468 0.00387441 0.00426324"/>
-            <joint name="ankle_flex_l" axis="0 -1 0" range="-50 25"/>
+            <joint name="ankle_flex_l" axis="0 -1 0" range="-50 35"/>
             <joint name="ankle_inv_l" axis="-1 0 0" range="-20 30"/>
             <geom name="heel_l" type="box" pos="0.0171944 0 -0.0462378" size="0.0674529 0.0341758 0.0221137"/>
             <geom name="toe_l" type="box" pos="0.146912 0.00402068 -0.0462378" size="0.0622642 0.0462378 0.0221137"/>
@@ -95,7 +95,7 @@
           <geom name="shin_r" type="capsule" fromto="0 0 -0.04 0 0 -0.376244" size="0.05"/>
           <body name="foot_r" pos="0 0 -0.436244">
             <inertial pos="0.0642817 0 -0.0341758" mass="0.959" diaginertia="0.000992468 0.00387441 0.00426324"/>
-            <joint name="ankle_flex_r" axis="0 -1 0" range="-50 25"/>
+            <joint name="ankle_flex_r" axis="0 -1 0" range="-50 35"/>
             <joint name="ankle_inv_r" axis="1 0 0" range="-20 30"/>
             <geom name="heel_r" type="box" pos="0.0171944 0 -0.0462378" size="0.0674529 0.0341758 0.0221137"/>
             <geom name="toe_r" type="box" pos="0.146912 -0.00402068 -0.0462378" size="0.0622642 0.0462378 0.0221137"/>

@@ -8,7 +8,13 @@ Sources
 * Segment masses, centre-of-mass positions and radii of gyration: de Leva (1996),
   "Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters", J. Biomech. 29(9),
   male table (reference subject 1.741 m, 73 kg). Scaled here to 1.75 m and 70 kg.
-* Joint ranges: typical active ranges of motion of healthy adults (AAOS / Norkin & White).
+* Joint ranges: typical active ranges of motion of healthy adults (AAOS / Norkin & White),
+  but for the ankle's dorsiflexion: 35 degrees, a loaded ankle's range. Measured under body
+  weight (the tibia leaning over the foot, the weight-bearing lunge test) dorsiflexion is much
+  larger than the 20 degrees of non-weight-bearing tables, and the two measures correlate only
+  moderately (Rabin et al. 2015, J. Athl. Train. 50(1), 30-35). A joint limit stands for where
+  the tissues stop the joint, and the walk's late stance at long strides loads the ankle there
+  (at 25 degrees its stance foot rolled onto its toe edge and spun; docs/motions.md).
 * Peak joint torques: maximum voluntary isometric torques of young adult men, e.g.
   Anderson, Madigan & Nussbaum (2007) for hip, knee and ankle, Harbo et al. (2012) and
   Kumar (2004) for the upper body and trunk. They become each DOF's muscle strength through
@@ -76,7 +82,7 @@ ELBOW = [("flex", "0 -1 0", (-5, 150), 75, 60), ("pron", "0 0 -1", (-80, 80), 10
 HIP = [("flex", "0 -1 0", (-30, 120), 180, 260), ("abd", "1 0 0", (-30, 45), 150, 170),
        ("rot", "0 0 -1", (-45, 45), 80, 80)]
 KNEE = [("flex", "0 1 0", (-5, 150), 140, 260), ("rot", "0 0 -1", (-25, 25), 30, 30)]
-ANKLE = [("flex", "0 -1 0", (-50, 25), 50, 200), ("inv", "-1 0 0", (-20, 30), 40, 30)]
+ANKLE = [("flex", "0 -1 0", (-50, 35), 50, 200), ("inv", "-1 0 0", (-20, 30), 40, 30)]
 
 ARMATURE, DAMPING = 0.01, 0.5  # kg m^2 and N m s / rad, every hinge
 
