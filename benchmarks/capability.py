@@ -224,7 +224,7 @@ def main(argv=None):
                   f"strain {comp.worst:.4f} (limit 1: StrainF x VFC), fastest strain change {comp.worst_rate:.4f} of "
                   "its rise / fall rate (limit 1: StrainSpd)."]
     lines += ["", f"Wall time: {time.perf_counter() - t0:.0f} s."]
-    png = _plot(plots, pathlib.Path(__file__).with_name("capability.png"))
+    png = None if args.no_results else _plot(plots, pathlib.Path(__file__).with_name("capability.png"))
     if png:
         lines += ["", f"![capability]({png.name})"]
     name = wp.get_device(dev).name if wp.get_device(dev).is_cuda else "CPU (1 thread)"
