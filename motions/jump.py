@@ -10,16 +10,17 @@ bent by ``land`` and straightened again from the moment the feet touch. From 0.1
 planned take-off, and whenever both feet are off the ground, the feet are sent where the body
 can stop over them: their middle below the capture point (the CoM plus the root's horizontal
 velocity times sqrt(h / g)), hip width apart. The trunk leans forward by half the knees' bend (so
-that the pelvis goes back and the ankles need less dorsiflexion; it was made for a limit of 0.44
-rad, which is now 0.61). The
-landing is found from the contacts: a foot that touches after both have left the ground (or, if
-the body never leaves it, 0.1 s after the planned take-off). The arms are not keyed: swinging
-them as the keyed jump did pitched the body back (docs/motions.md has what was measured).
+that the pelvis goes back and the ankles need less dorsiflexion; chosen when their limit was 0.44
+rad, now 0.61). The landing is found from the contacts: a foot that touches after both have left
+the ground (or, if the body never leaves it, 0.1 s after the planned take-off). The arms are not
+keyed: swinging them as the keyed jump did pitched the body back (docs/motions.md has what was
+measured).
 
 Why not keys: the keyed jump this replaces (same parameters) did not leave the ground. At 1 rad
 of crouch an upright pelvis over the feet needs about 0.5 rad of ankle dorsiflexion, more than
-the ankle then had, so the feet tipped onto their heels; and a push of 0.15 s asked the knees for about their vmax at
-take-off, where Hill's curve leaves them no force. docs/motions.md has the numbers.
+the ankle then had, so the feet tipped onto their heels; and a push of 0.15 s asked the knees
+for about their vmax at take-off, where Hill's curve leaves them no force. docs/motions.md has
+the numbers.
 """
 
 from __future__ import annotations

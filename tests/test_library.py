@@ -373,8 +373,10 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     left = walk.keys(t, state, params)["hip_abd_l"][1]  # [n, leads]
     np.testing.assert_array_equal(swing, 0)
     assert 0.3 < u[0] < 0.7
-    place = u * (params["kf"] * d + params["recover"] * np.sign(d) * np.maximum(np.abs(d) - RECOVER_FROM, 0.0))
-    np.testing.assert_allclose(left[1:] - left[0], np.repeat(place[1:, None], left.shape[1], 1), atol=1e-5)
+    assert (params["kf"][0], params["recover"][0], RECOVER_FROM) == (0.3, 0.6, 0.1)  # the defaults
+    # 0.3 x 0.05; 0.3 x 0.25 + 0.6 x 0.15; -(0.3 x 0.4 + 0.6 x 0.3), rad per unit of u
+    place = u[1:] * np.array([0.015, 0.165, -0.30])
+    np.testing.assert_allclose(left[1:] - left[0], np.repeat(place[:, None], left.shape[1], 1), atol=1e-5)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
