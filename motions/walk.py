@@ -144,7 +144,7 @@ class Walk(ElementaryMovement):
               Param("kf", "float", (0.0, 1.0), 0.3, "rad s/m", "foot placement: swing hip abducted by kf times the "
                     "CoM's sideways velocity off the plan"),
               Param("recover", "float", (0.0, 2.0), 0.6, "rad s/m", "push recovery: swing hip abducted by recover "
-                    "times the part of that velocity beyond 0.1 m/s, on top of kf"),
+                    f"times the part of that velocity beyond {RECOVER_FROM:g} m/s, on top of kf"),
               Param("roll", "float", (0.0, 1.0), 1.0, "", "swing hip abduction less roll times the pelvis' roll, so "
                     "that the swing leg keeps its sideways direction in the world"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "

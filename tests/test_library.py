@@ -328,22 +328,30 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     assert np.all(walked <= own + 0.02), (walked - own).max()
 
 
+def _walk_started(walk, ch, params):
+    """The state of ``walk`` started at t = 0 on instances standing still at the rest pose (one
+    per row of params), and the time t [n] (s) about half through its first step's single support
+    (0.495 s at the default step), at which, the body not having moved, the walk's clock is t."""
+    from warpanim.motions.gait import SHIFT
+    from warpanim.motions.walk import SETTLE
+    n = len(params["steps"])
+    state = MovementState(ch, np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), None, np.zeros(n))
+    walk.keys(np.zeros(n), state, params)
+    return state, np.full(n, SETTLE + SHIFT + 0.251)
+
+
 def test_the_walks_swing_hip_keeps_its_sideways_direction_when_the_pelvis_rolls(lib, ch):
     """Mid-swing of the first step (the left foot's), a pelvis rolled by 0.05 rad (left side up)
     gets the left hip's abduction keyed ``roll`` times 0.05 rad lower than an upright one, at
     every lead time, so that the swing leg keeps its direction in the world; the right (stance)
     hip's abduction is the upright one's."""
-    from warpanim.motions.gait import SHIFT
-    from warpanim.motions.walk import SETTLE
     walk, n, roll = lib["walk"], 3, np.array([0.0, 1.0, 0.5])
     params = {p.name: np.full(n, p.default, float) for p in walk.params}
     params["roll"] = roll
+    started, t = _walk_started(walk, ch, params)
     q = np.repeat(ch.rest_pose(), n, 0)
-    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, np.zeros(n))
-    walk.keys(np.zeros(n), state, params)
-    t = np.full(n, SETTLE + SHIFT + 0.251)  # s: about half the first step's single support (0.495 s)
     q[1:, 3:7] = [np.cos(0.025), np.sin(0.025), 0.0, 0.0]
-    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, t, memo=state.memo)
+    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, t, memo=started.memo)
     keys = walk.keys(t, state, params)
     np.testing.assert_array_equal(state.kept("swing"), [0, 0, 0])
     left, right = keys["hip_abd_l"][1], keys["hip_abd_r"][1]  # [n, leads]
@@ -355,21 +363,18 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     """Mid-swing of the first step, a CoM moving sideways by d m/s off the plan's velocity gets
     the swing (left) hip's abduction keyed u (kf d + recover sign(d) max(|d| - RECOVER_FROM, 0))
     rad above that of a body on the plan's velocity, u the share of the single support gone."""
-    from warpanim.motions.gait import DT, SHIFT
-    from warpanim.motions.walk import RECOVER_FROM, SETTLE
+    from warpanim.motions.gait import DT
+    from warpanim.motions.walk import RECOVER_FROM
     walk, d = lib["walk"], np.array([0.0, 0.05, 0.25, -0.4])
     n = len(d)
     params = {p.name: np.full(n, p.default, float) for p in walk.params}
-    q = np.repeat(ch.rest_pose(), n, 0)
-    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, np.zeros(n))
-    walk.keys(np.zeros(n), state, params)
-    t = np.full(n, SETTLE + SHIFT + 0.251)  # s: the body stands still, so the walk's clock is t
-    r = state.kept("plan")
+    started, t = _walk_started(walk, ch, params)
+    q, r = np.repeat(ch.rest_pose(), n, 0), started.kept("plan")
     plan_t = walk._plan_time(t[:, None], r, params["steps"].astype(int))[0][:, 0]
     swing, u, _ = walk._swing(r, plan_t)
     qd = np.zeros((n, ch.nv))
     qd[:, 1] = walk.plans.vy[r, np.round(plan_t / DT).astype(int)] + d  # the root's, so the CoM's too
-    state = MovementState(ch, q, qd, None, t, memo=state.memo)
+    state = MovementState(ch, q, qd, None, t, memo=started.memo)
     left = walk.keys(t, state, params)["hip_abd_l"][1]  # [n, leads]
     np.testing.assert_array_equal(swing, 0)
     assert 0.3 < u[0] < 0.7
