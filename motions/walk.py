@@ -39,11 +39,15 @@ corrects them from the state, in the spirit of SIMBICON:
   the walk, not beside it; wave and greet do not key it.)
 
 Its plan runs on a clock of its own: each tick the clock advances at a rate of 1 - lag /
-CLOCK_TAU (0.5 to 1.5), lag being how long (s) the CoM's progress along the heading trails the
-plan's at that clock. So a body that a landing has braked is not sent on into a plan that has
-left it behind: its swing foot lands later, where the body can still vault over it. The clock
-is never ahead of the movement's time and at most MAX_LAG behind it, and after the last step it
-catches up at twice the rate, so that the walk still ends standing at its nominal duration.
+CLOCK_TAU (0.5 to 1.5), lag being how long (s) the CoM's progress along the heading, measured
+from the stance foot, trails the plan's at that clock. So a body that a landing has braked is
+not sent on into a plan that has left it behind: its swing foot lands later, where the body can
+still vault over it. (Measured from the start instead, the footfalls' small errors, a few mm
+a step, add up: the clock then slowed for a lag that no braking caused, trailed by MAX_LAG
+after 12 to 25 s of walking, and the plan, held to the movement's time, ran on ahead of the
+body; most of the falls of long walks came from there.) The clock is never ahead of the
+movement's time and at most MAX_LAG behind it, and after the last step it catches up at twice
+the rate, so that the walk still ends standing at its nominal duration.
 
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
@@ -76,6 +80,7 @@ SETTLE = 0.3  # s standing at the start before the weight shift
 END = 1.0  # s after the last step
 HEADING_MAX = 0.25  # rad
 CLOCK_TAU, MAX_LAG = 0.2, 0.6  # s: the walk's clock slows by lag / CLOCK_TAU, and trails by at most MAX_LAG
+FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is followed this slowly
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
 
 
@@ -113,13 +118,15 @@ class GaitPlans:
                     self.index[key] = len(self.rows)
                     self.rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32),
                                       (plan.com[i, :g, 0] - plan.com[i, 0, 0]).astype(np.float32), plan.t0,
-                                      plan.T[i], plan.Tss[i], plan.N[i], key[2] / 2))
+                                      plan.T[i], plan.Tss[i], plan.N[i], key[2] / 2,
+                                      plan.feet[i, :2, 0].mean() - plan.com[i, 0, 0]))
             G = max(len(r[0]) for r in self.rows)
             pad = lambda a: np.concatenate([a, np.repeat(a[-1:], G - len(a), 0)])  # noqa: E731
             self.Q = np.stack([pad(r[0]) for r in self.rows])
             self.vy = np.stack([pad(r[1]) for r in self.rows])
             self.cx = np.stack([pad(r[2]) for r in self.rows])
-            self.t0, self.T, self.Tss, self.N, self.half = (np.array([r[k] for r in self.rows]) for k in range(3, 8))
+            self.t0, self.T, self.Tss, self.N, self.half, self.foot0 = (np.array([r[k] for r in self.rows])
+                                                                        for k in range(3, 9))
             self.len = np.array([len(r[0]) for r in self.rows])
         return np.array([self.index[k] for k in keys], int)
 
@@ -198,10 +205,11 @@ class Walk(ElementaryMovement):
             state.keep("origin", com)
             state.keep("clock", np.zeros(n))
             state.keep("ticked", np.zeros(n))
+            state.keep("footing", np.zeros(n))
         r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
         scale = ch.body_scale[var]
         ts = np.sqrt(scale)  # the plan's time scale
-        clock = self._clock(t, state, r, steps, com, goal, scale)
+        clock = self._clock(t, state, r, steps, com, x, goal, scale)
         plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
         v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
@@ -235,20 +243,32 @@ class Walk(ElementaryMovement):
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
 
-    def _clock(self, t, state, r, steps, com, goal, scale):
+    def _clock(self, t, state, r, steps, com, x, goal, scale):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]
         whose CoM is at com [n, 2] (world XY, m), heading goal [n], body scale ``scale`` [n]:
         advanced since the last tick at a rate of 1 - lag / CLOCK_TAU (0.5 to 1.5), lag the time
-        (s) by which the CoM's progress along the heading trails the plan's at the clock; never
-        ahead of t nor more than MAX_LAG behind it, and at twice the rate after the last step
-        until it has caught up."""
+        (s) by which the CoM's progress along the heading trails the plan's at the clock, both
+        taken from the stance foot (the real one's, x [n, nbody, 7] world body poses, and the
+        plan's footfall: kept as "footing", the real foot's lead in m at scale 1, from each
+        single support to the next); never ahead of t nor more than MAX_LAG behind it, and at
+        twice the rate after the last step until it has caught up."""
         P = self.plans
         clock, ticked = state.kept("clock"), state.kept("ticked")
         plan_t, repeated = (a[:, 0] for a in self._plan_time((clock / np.sqrt(scale))[:, None], r, steps))
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r] - 1)
         planned = P.cx[r, g] + repeated * P.half[r]  # m at scale 1
-        walked = ((com - state.kept("origin")) * np.stack([np.cos(goal), np.sin(goal)], 1)).sum(1) / scale
-        lag = (planned - walked) * P.T[r] / P.half[r]  # s at scale 1
+        fwd, origin = np.stack([np.cos(goal), np.sin(goal)], 1), state.kept("origin")
+        walked = ((com - origin) * fwd).sum(1) / scale
+        # m at scale 1: how far the stance foot is ahead of the plan's footfall
+        swing, _, _ = self._swing(r, plan_t)
+        k = np.floor((plan_t - P.t0[r]) / P.T[r]) + repeated
+        feet = x[:, [state.ch.body_names.index(f"foot_{s}") for s in "lr"], :2]  # [n, 2, 2]
+        stance = feet[np.arange(len(r)), np.clip(1 - swing, 0, 1)]
+        footing = state.kept("footing")
+        error = ((stance - origin) * fwd).sum(1) / scale - (P.foot0[r] + k * P.half[r]) - footing
+        footing = footing + np.where(swing >= 0, np.minimum((t - ticked) / FOOTING_TAU, 1.0) * error, 0.0)
+        state.keep("footing", footing)
+        lag = (planned - walked + footing) * P.T[r] / P.half[r]  # s at scale 1
         done = plan_t >= P.t0[r] + P.N[r] * P.T[r]
         rate = np.where(done, 2.0, np.clip(1.0 - lag / CLOCK_TAU, 0.5, 1.5))
         clock = np.clip(clock + (t - ticked) * rate, t - MAX_LAG, t)

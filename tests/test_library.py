@@ -386,27 +386,45 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
-    the time by which the CoM's progress trails the plan's at the clock; at twice the rate after
-    the plan's last step; never ahead of the movement's time nor more than MAX_LAG behind it."""
+    the time by which the CoM's progress trails the plan's at the clock, both taken from the
+    stance foot; at twice the rate after the plan's last step; never ahead of the movement's time
+    nor more than MAX_LAG behind it."""
+    from warpanim.dynamics import forward_kinematics
     from warpanim.motions.gait import DT
-    from warpanim.motions.walk import CLOCK_TAU, MAX_LAG
-    walk, n = lib["walk"], 6
+    from warpanim.motions.walk import CLOCK_TAU, FOOTING_TAU, MAX_LAG
+    walk, n = lib["walk"], 7
     steps = np.full(n, 8)
     r = walk.plans.get(ch, np.full(n, 0.6), np.full(n, 0.55), steps)
     P = walk.plans
     t_last, t = 2.0, 2.01  # s: the last tick, this one
-    clock = np.array([1.7, 1.7, 1.7, 1.7, 1.35, 1.7])
+    clock = np.array([1.7, 1.7, 1.7, 1.7, 1.35, 1.7, 1.7])  # s, in single support
     clock[3] = P.t0[r[3]] + 8 * 0.55 + 0.1  # past the plan's last step
     clock[5] = t - 0.001  # just behind the movement's time
-    lag = np.array([0.1, -0.1, 1.0, 0.0, 0.0, -0.5])  # s
+    swing, _, _ = walk._swing(r, clock)
+    assert list(swing) == [1, 1, 1, -1, 0, 0, 1]  # 0: the left foot swings (steps 0, 2), 1: the right one
+    behind = np.array([0.05, -0.1, 1.0, 0.0, 0.0, -0.5, 0.1])  # s: the CoM behind the plan's, from the start
+    # s: the stance foot's lead on the plan's footfall as kept, and as it is now; one 0.05 s short of
+    # it makes a CoM 0.1 s behind the plan's only 0.05 s behind from the foot; the kept lead
+    # follows the foot's at 1 / FOOTING_TAU per s, in single support only
+    kept = np.array([0, 0, 0, 0.02, 0, 0, -0.05])
+    now = np.array([0.04, 0, 0, 0.03, 0, 0, -0.05])
+    lead = kept + np.where(swing >= 0, 0.01 / FOOTING_TAU, 0) * (now - kept)
+    lag = behind + lead  # s, from the stance foot
     planned = P.cx[r, np.round(clock / DT).astype(int)]
-    com = np.stack([planned - lag * P.half[r] / P.T[r], np.zeros(n)], 1)  # the walk heading +x, scale 1
+    com = np.stack([planned - behind * P.half[r] / P.T[r], np.zeros(n)], 1)  # the walk heading +x, scale 1
+    x = np.repeat(forward_kinematics(ch, ch.rest_pose()).astype(float), n, 0)
+    k = np.floor((clock - P.t0[r]) / P.T[r])  # the step under way: its stance foot ``now`` beyond the plan's
+    for side in "lr":
+        x[:, ch.body_names.index(f"foot_{side}"), 0] = P.foot0[r] + k * P.half[r] + now * P.half[r] / P.T[r]
     state = MovementState(ch, np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), None, np.full(n, t))
-    for name, value in (("origin", np.zeros((n, 2))), ("clock", clock), ("ticked", np.full(n, t_last))):
+    for name, value in (("origin", np.zeros((n, 2))), ("clock", clock), ("ticked", np.full(n, t_last)),
+                        ("footing", kept * P.half[r] / P.T[r])):
         state.keep(name, value)
-    got = walk._clock(np.full(n, t), state, r, steps, com, np.zeros(n), np.ones(n))
-    rate = np.array([1 - 0.1 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5])
+    got = walk._clock(np.full(n, t), state, r, steps, com, x, np.zeros(n), np.ones(n))
+    rate = np.where(clock > P.t0[r] + 8 * 0.55, 2.0, np.clip(1 - lag / CLOCK_TAU, 0.5, 1.5))
+    np.testing.assert_allclose(rate, [1 - 0.0502 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5, 0.75])
     expect = np.clip(clock + 0.01 * rate, t - MAX_LAG, t)
     assert expect[4] == t - MAX_LAG and expect[5] == t  # the two bounds are what those rows test
     np.testing.assert_allclose(got, expect, atol=1e-6)
+    np.testing.assert_allclose(state.kept("footing"), lead * P.half[r] / P.T[r], atol=1e-7)
     np.testing.assert_allclose(state.kept("clock"), got)
