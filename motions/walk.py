@@ -39,15 +39,18 @@ corrects them from the state, in the spirit of SIMBICON:
   the walk, not beside it; wave and greet do not key it.)
 
 Its plan runs on a clock of its own: each tick the clock advances at a rate of 1 - lag /
-CLOCK_TAU (0.5 to 1.5), lag being how long (s) the CoM's progress along the heading, measured
-from the stance foot, trails the plan's at that clock. So a body that a landing has braked is
+CLOCK_TAU (0.5 to 1.5), lag being how long (s) the CoM's progress along the heading trails the
+plan's at that clock, less the stance feet's lead on the plan's footfalls (followed over the
+single supports with a time constant of FOOTING_TAU). So a body that a landing has braked is
 not sent on into a plan that has left it behind: its swing foot lands later, where the body can
-still vault over it. (Measured from the start instead, the footfalls' small errors, a few mm
-a step, add up: the clock then slowed for a lag that no braking caused, trailed by MAX_LAG
-after 12 to 25 s of walking, and the plan, held to the movement's time, ran on ahead of the
-body; most of the falls of long walks came from there.) The clock is never ahead of the
-movement's time and at most MAX_LAG behind it, and after the last step it catches up at twice
-the rate, so that the walk still ends standing at its nominal duration.
+still vault over it. The footfalls' lead is there because their small errors, a few mm a step,
+add up: without it the clock slowed for a lag that no braking caused, trailed by MAX_LAG after
+12 to 25 s of walking, and the plan, held to the movement's time, then ran on ahead of the
+body (most falls of long walks came from there); it is followed slowly because one long step,
+as after a forward push, is not a lag (followed at once, fewer forward pushes were survived).
+The clock is never ahead of the movement's time and at most MAX_LAG behind it, and after the
+last step it catches up at twice the rate, so that the walk still ends standing at its nominal
+duration.
 
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
@@ -87,8 +90,9 @@ RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placeme
 class GaitPlans:
     """Plans by key, stacked for gathering: poses Q [plans, G, len(DOFS)] (rad, on the grid DT),
     the CoM's sideways velocity vy [plans, G] (m/s) and forward progress from the start cx
-    [plans, G] (m), and per plan t0, T, Tss (s), N (steps), half (m, a step's length) and len
-    (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
+    [plans, G] (m), and per plan t0, T, Tss (s), N (steps), half (m, a step's length), foot0 (m,
+    the feet's middle ahead of the CoM at the start; step k's stance foot is k half steps beyond)
+    and len (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
     lengths / s, times / sqrt(s); at equal density the dynamics of a body scaled by s is that of
     the body at scale 1 on those scales), so their times and velocities are at scale 1."""
 
@@ -247,11 +251,11 @@ class Walk(ElementaryMovement):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]
         whose CoM is at com [n, 2] (world XY, m), heading goal [n], body scale ``scale`` [n]:
         advanced since the last tick at a rate of 1 - lag / CLOCK_TAU (0.5 to 1.5), lag the time
-        (s) by which the CoM's progress along the heading trails the plan's at the clock, both
-        taken from the stance foot (the real one's, x [n, nbody, 7] world body poses, and the
-        plan's footfall: kept as "footing", the real foot's lead in m at scale 1, from each
-        single support to the next); never ahead of t nor more than MAX_LAG behind it, and at
-        twice the rate after the last step until it has caught up."""
+        (s) by which the CoM's progress along the heading trails the plan's at the clock, less
+        the stance foot's lead on the plan's footfall (x [n, nbody, 7]: world body poses; kept
+        as "footing", m at scale 1, and followed in single support at 1 / FOOTING_TAU per s);
+        never ahead of t nor more than MAX_LAG behind it, and at twice the rate after the last
+        step until it has caught up."""
         P = self.plans
         clock, ticked = state.kept("clock"), state.kept("ticked")
         plan_t, repeated = (a[:, 0] for a in self._plan_time((clock / np.sqrt(scale))[:, None], r, steps))
@@ -259,7 +263,6 @@ class Walk(ElementaryMovement):
         planned = P.cx[r, g] + repeated * P.half[r]  # m at scale 1
         fwd, origin = np.stack([np.cos(goal), np.sin(goal)], 1), state.kept("origin")
         walked = ((com - origin) * fwd).sum(1) / scale
-        # m at scale 1: how far the stance foot is ahead of the plan's footfall
         swing, _, _ = self._swing(r, plan_t)
         k = np.floor((plan_t - P.t0[r]) / P.T[r]) + repeated
         feet = x[:, [state.ch.body_names.index(f"foot_{s}") for s in "lr"], :2]  # [n, 2, 2]
