@@ -409,7 +409,6 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     kept = np.array([0, 0, 0, 0.02, 0, 0, -0.05])
     now = np.array([0.04, 0, 0, 0.03, 0, 0, -0.05])
     lead = kept + np.where(swing >= 0, 0.01 / FOOTING_TAU, 0) * (now - kept)
-    lag = behind + lead  # s, from the stance foot
     planned = P.cx[r, np.round(clock / DT).astype(int)]
     com = np.stack([planned - behind * P.half[r] / P.T[r], np.zeros(n)], 1)  # the walk heading +x, scale 1
     x = np.repeat(forward_kinematics(ch, ch.rest_pose()).astype(float), n, 0)
@@ -421,8 +420,9 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
                         ("footing", kept * P.half[r] / P.T[r])):
         state.keep(name, value)
     got = walk._clock(np.full(n, t), state, r, steps, com, x, np.zeros(n), np.ones(n))
-    rate = np.where(clock > P.t0[r] + 8 * 0.55, 2.0, np.clip(1 - lag / CLOCK_TAU, 0.5, 1.5))
-    np.testing.assert_allclose(rate, [1 - 0.0502 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5, 0.75])
+    # lag from the stance foot, behind + lead: 0.0502, -0.1, 1.0 (clipped), past the last step, 0, -0.5
+    # (clipped), 0.05 s
+    rate = np.array([1 - 0.0502 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5, 0.75])
     expect = np.clip(clock + 0.01 * rate, t - MAX_LAG, t)
     assert expect[4] == t - MAX_LAG and expect[5] == t  # the two bounds are what those rows test
     np.testing.assert_allclose(got, expect, atol=1e-6)
