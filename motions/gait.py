@@ -42,7 +42,9 @@ class Plan:
     """The plans of m walks for a character of one variant standing at q0 [nq]: ``stride`` [m] m
     per two steps, ``step`` [m] s per step, ``steps`` [m] steps, ``settle`` s standing before the
     weight shift. Arrays have a leading plan axis on one time grid ``t`` [G] (s, DT apart) that
-    runs to the longest plan's end; a plan that ends sooner holds its last pose."""
+    runs a little past the longest plan's end; a plan that ends sooner holds its last pose. A
+    plan up to its end does not depend on the others made with it (nor on how long the grid
+    runs past it)."""
 
     def __init__(self, ch, q0, stride, step, steps, settle=SETTLE):
         stride, step = np.atleast_1d(np.asarray(stride, float)), np.atleast_1d(np.asarray(step, float))
@@ -64,7 +66,9 @@ class Plan:
         self.Tss = (1 - DS) * step
         self.settle, self.t0 = settle, settle + SHIFT
         self.end = self.t0 + steps * step + 1.0  # s, each plan's
-        self.t = np.arange(0.0, self.end.max(), DT)
+        # past the longest end by two grid points, so that every plan's finite differences up to
+        # its own end are central ones (rates)
+        self.t = np.arange(0.0, self.end.max() + 2.5 * DT, DT)
         self.H = np.minimum(np.sqrt((0.985 * (self.l1 + self.l2)) ** 2 - (0.5 * s + 0.03 * scale) ** 2),
                             0.975 * (self.l1 + self.l2))
         self.w = np.sqrt(G / self.c0[2])
@@ -166,8 +170,11 @@ class Plan:
 
     def correct(self, error):
         """Second stage: move the planned CoM by the pendulum's response to -error [m, G, 2] (spikes
-        of the finite differences at contact switches clipped at 10 cm)."""
-        self.com = self.com + self.pendulum(-np.clip(error, -0.1, 0.1), np.zeros(2))
+        of the finite differences at contact switches clipped at 10 cm), each plan's error taken
+        up to its own end only: past it, the error of a plan held still or of a grid's end is
+        no error of its motion."""
+        mine = (self.t[None] <= self.end[:, None])[..., None]
+        self.com = self.com + self.pendulum(-np.where(mine, np.clip(error, -0.1, 0.1), 0.0), np.zeros(2))
 
 
 def rates(q):

@@ -328,6 +328,20 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     assert np.all(walked <= own + 0.02), (walked - own).max()
 
 
+def test_a_walks_plan_does_not_depend_on_the_plans_made_with_it(ch):
+    """Plans are made many at once on one time grid, as long as the longest plan; a gait's plan
+    is the same, to the last bit, whether it is made alone or beside longer ones (before, the
+    finite differences at the grid's end differed, and their ZMP error reached 1 mrad into the
+    poses by the pendulum's correction, so that one variant's walk changed with the crowd's)."""
+    from warpanim.motions.walk import GaitPlans
+    alone, crowd = GaitPlans(), GaitPlans()
+    a = alone.get(ch, np.array([0.7]), np.array([0.55]), np.array([10]))[0]
+    b = crowd.get(ch, np.array([0.4, 0.7, 0.5]), np.array([0.65, 0.55, 0.45]), np.array([11, 10, 10]))[1]
+    assert alone.len[a] == crowd.len[b]
+    for k in ("Q", "vy", "cx"):
+        np.testing.assert_array_equal(getattr(alone, k)[a, :alone.len[a]], getattr(crowd, k)[b, :crowd.len[b]])
+
+
 def _walk_started(walk, ch, params):
     """The state of ``walk`` started at t = 0 on instances standing still at the rest pose (one
     per row of params), and the time t [n] (s) about half through its first step's single support
