@@ -109,7 +109,7 @@ class GaitPlans:
                 for a, b, c in zip(np.asarray(stride) / s, np.asarray(step) / np.sqrt(s), steps)]
         missing = sorted({k for k in keys if k not in self.index})
         if missing:
-            unit = ch.with_variants(body_scale=1.0 / float(ch.body_scale[0]))  # variant 0 at scale 1
+            unit = ch.unscaled()  # at scale 1 (as loaded, not variant 0 scaled back)
             q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
             cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
             for c in range(0, len(missing), self.CHUNK):

@@ -328,18 +328,46 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     assert np.all(walked <= own + 0.02), (walked - own).max()
 
 
-def test_a_walks_plan_does_not_depend_on_the_plans_made_with_it(ch):
-    """Plans are made many at once on one time grid, as long as the longest plan; a gait's plan
-    is the same, to the last bit, whether it is made alone or beside longer ones (before, the
-    finite differences at the grid's end differed, and their ZMP error reached 1 mrad into the
-    poses by the pendulum's correction, so that one variant's walk changed with the crowd's)."""
+def test_a_walks_plan_does_not_depend_on_the_plans_or_variants_made_with_it(ch):
+    """Plans are made many at once on one time grid, as long as the longest plan, for the
+    character at body scale 1; a gait's plan is the same, to the last bit, whether it is made
+    alone or beside longer ones, for a crowd whose first variant is scaled. Before, the finite
+    differences at the grid's end differed, and their ZMP error reached 1 mrad into the poses by
+    the pendulum's correction; and the plan was made for the first variant scaled back by 1 / s,
+    off by float32's last bits: either way one variant's walk changed with the crowd's."""
     from warpanim.motions.walk import GaitPlans
     alone, crowd = GaitPlans(), GaitPlans()
     a = alone.get(ch, np.array([0.7]), np.array([0.55]), np.array([10]))[0]
-    b = crowd.get(ch, np.array([0.4, 0.7, 0.5]), np.array([0.65, 0.55, 0.45]), np.array([11, 10, 10]))[1]
+    scaled = ch.with_variants(body_scale=np.array([1.13, 0.9, 1.0]))
+    assert scaled.unscaled() is ch and scaled.variant(2).unscaled() is ch
+    b = crowd.get(scaled, np.array([0.45, 0.75, 0.7]), np.array([0.65, 0.45, 0.55]), np.array([11, 10, 10]))[2]
     assert alone.len[a] == crowd.len[b]
     for k in ("Q", "vy", "cx"):
         np.testing.assert_array_equal(getattr(alone, k)[a, :alone.len[a]], getattr(crowd, k)[b, :crowd.len[b]])
+
+
+def test_a_walkers_motion_does_not_depend_on_its_place_in_the_crowd(lib):
+    """Two walkers of the capability benchmark's gaits (body scales 1.068 and 1.109, walking 30
+    m), simulated in either order, move the same to the last bit. Before, their walk plans were
+    made for the first variant scaled back to scale 1 (x s / s, off in its last bits), and the
+    order changed q by 3e-7 within 0.1 s, which a walk's sensitivity grew to a fall in one order
+    and none in the other."""
+    from warpanim.dynamics import set_down
+    from warpanim.motions.walk import GaitPlans
+    gaits = np.array([[0.7342276866001097, 0.49227968956641294, 1.0676523060418714, 84],
+                      [0.7620010283272518, 0.5287450426735472, 1.108503770845874, 81]])  # stride, step, scale, steps
+
+    def walked(order):
+        lib["walk"].plans = GaitPlans()  # planned afresh, for this crowd
+        stride, step, scale, steps = gaits[order].T
+        ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+        sim = wa.Simulation(ch, 2, device="cpu")
+        sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((2, ch.nv)))
+        sched = wa.Scheduler(sim, lib["walk_steps"], params={"steps": steps.astype(int), "stride": stride, "step": step},
+                             tick=0.01)
+        sched.run(duration=0.1)
+        return sim.q[np.argsort(order)]
+    np.testing.assert_array_equal(walked([0, 1]), walked([1, 0]))
 
 
 def _walk_started(walk, ch, params):

@@ -249,6 +249,7 @@ class Character:
     support_groups: dict = dataclasses.field(default_factory=dict)  # name -> bodies / point patterns
     body_scale: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(1))  # [V] uniform scale per variant
     _device_models: dict = dataclasses.field(default_factory=dict, repr=False)
+    _unscaled: "Character | None" = dataclasses.field(default=None, repr=False)  # see unscaled()
 
     @property
     def nbody(self) -> int:
@@ -263,6 +264,14 @@ class Character:
     def free_root(self) -> bool:
         """Whether the first tree has a floating base (a free joint)."""
         return bool(len(self.jnt_type) and self.jnt_type[0] == FREE)
+
+    def unscaled(self) -> "Character":
+        """The character of one variant that this one's variants were made from by
+        with_variants, as it was: at body scale 1, to the last bit (itself if it was not made so).
+        Scaling a variant back by 1 / s would not give it: x s / s differs from x in its last
+        bits, and after float32's rounding, by up to 1e-7 relative, which changed what was
+        computed from it (a walk's plan) with the scale of the crowd's first variant."""
+        return self._unscaled or self
 
     def variant(self, v) -> "Character":
         """Variant v alone, as a character of one variant; or, for an array v [n], a character
@@ -350,6 +359,7 @@ class Character:
             support_radius=_frozen(base(self.support_radius) * s[:, None]),
             body_scale=_frozen(base(self.body_scale) * s),
             _device_models={},
+            _unscaled=self.unscaled(),
         )
 
     def device_model(self, device):
