@@ -188,12 +188,13 @@ class Walk(ElementaryMovement):
 
     def _swing(self, r, plan_t):
         """At plan times plan_t [n] of plans r [n]: the swing foot [n] (0 left, 1 right, -1 none),
-        the share of the single support gone [n], and whether the steps have begun [n]."""
+        the share of the single support gone [n], and the plan's step under way [n] (-1 before
+        the first)."""
         P = self.plans
         k = np.floor((plan_t - P.t0[r]) / P.T[r])
         tau = plan_t - P.t0[r] - k * P.T[r]
         single = (k >= 0) & (k < P.N[r]) & (tau < P.Tss[r])
-        return np.where(single, k % 2, -1).astype(int), np.clip(tau / P.Tss[r], 0.0, 1.0), k >= 0
+        return np.where(single, k % 2, -1).astype(int), np.clip(tau / P.Tss[r], 0.0, 1.0), k
 
     def keys(self, t, state, params):
         ch, n = state.ch, len(state.q)
@@ -217,7 +218,8 @@ class Walk(ElementaryMovement):
         plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
         v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
-        swing, u, walking = self._swing(r, plan_t[:, 0])
+        swing, u, k = self._swing(r, plan_t[:, 0])
+        walking = k >= 0  # the steps have begun
         state.keep("swing", swing)  # for lifted, which the scheduler asks next
         yaw = heading(q[:, 3:7])
         side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
@@ -263,8 +265,8 @@ class Walk(ElementaryMovement):
         planned = P.cx[r, g] + repeated * P.half[r]  # m at scale 1
         fwd, origin = np.stack([np.cos(goal), np.sin(goal)], 1), state.kept("origin")
         walked = ((com - origin) * fwd).sum(1) / scale
-        swing, _, _ = self._swing(r, plan_t)
-        k = np.floor((plan_t - P.t0[r]) / P.T[r]) + repeated
+        swing, _, k = self._swing(r, plan_t)
+        k = k + repeated  # the walk's step under way
         feet = x[:, [state.ch.body_names.index(f"foot_{s}") for s in "lr"], :2]  # [n, 2, 2]
         stance = feet[np.arange(len(r)), np.clip(1 - swing, 0, 1)]
         footing = state.kept("footing")
