@@ -60,11 +60,11 @@ class Model:
     jnt_dofadr: wp.array(dtype=int)
     jnt_pos: wp.array2d(dtype=wp.vec3)  # [V, njnt]
     jnt_axis: wp.array(dtype=wp.vec3)
-    jnt_stiffness: wp.array(dtype=float)
+    jnt_stiffness: wp.array2d(dtype=float)  # [V, njnt]
     dof_body: wp.array(dtype=int)
     dof_jnt: wp.array(dtype=int)
-    dof_armature: wp.array(dtype=float)
-    dof_damping: wp.array(dtype=float)
+    dof_armature: wp.array2d(dtype=float)  # [V, nv]
+    dof_damping: wp.array2d(dtype=float)  # [V, nv]
     dof_madr: wp.array(dtype=int)  # start of row k of the sparse mass matrix
     dof_mnnz: wp.array(dtype=int)  # length of row k: depth of DOF k + 1
     m_col: wp.array(dtype=int)  # column (ancestor DOF) of each stored entry
@@ -205,6 +205,7 @@ def rne(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dt
     xfrc [N, nbody-1, 6]: force (N) and torque (N m) in world coordinates at each body's CoM,
     as MuJoCo's xfrc_applied (world body excluded).
     """
+    v = i % m.nvariant
     d.cacc[0, i] = wp.spatial_vector(wp.vec3(0.0), -m.gravity)
     for b in range(1, m.nbody):
         acc = d.cacc[m.body_parent[b], i]
@@ -230,13 +231,13 @@ def rne(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dt
         if p > 0:
             d.cfrc[p, i] = d.cfrc[p, i] + d.cfrc[b, i]
     for k in range(m.nv):
-        t = wp.dot(d.cdof[k, i], d.cfrc[m.dof_body[k], i]) + m.dof_damping[k] * qd[i, k]
+        t = wp.dot(d.cdof[k, i], d.cfrc[m.dof_body[k], i]) + m.dof_damping[v, k] * qd[i, k]
         if with_qdd:
-            t += m.dof_armature[k] * qdd[i, k]
+            t += m.dof_armature[v, k] * qdd[i, k]
         j = m.dof_jnt[k]
         if m.jnt_type[j] != FREE:
             a = m.jnt_qposadr[j]
-            t += m.jnt_stiffness[j] * (q[i, a] - m.qpos_spring[a])
+            t += m.jnt_stiffness[v, j] * (q[i, a] - m.qpos_spring[a])
         d.vec[k, i] = t
 
 
@@ -259,13 +260,14 @@ def composite_inertia(m: Model, d: Data, i: int):
 def mass_matrix(m: Model, d: Data, i: int):
     """Sparse M (armature included) into d.M from the composite inertias (CRBA); needs
     composite_inertia of this q."""
+    v = i % m.nvariant
     for k in range(m.nv):
         b = m.dof_body[k]
         F = inertia_mul(d.crb_I[b, i], d.crb_h[b, i], d.crb_m[b, i], d.cdof[k, i])
         adr = m.dof_madr[k]
         for p in range(m.dof_mnnz[k]):
             d.M[adr + p, i] = wp.dot(d.cdof[m.m_col[adr + p], i], F)
-        d.M[adr, i] = d.M[adr, i] + m.dof_armature[k]
+        d.M[adr, i] = d.M[adr, i] + m.dof_armature[v, k]
 
 
 @wp.func
@@ -355,6 +357,7 @@ def hybrid(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d
     """Free roots unactuated: given the joint rows of qdd [N, nv], fill its root rows with the
     root accelerations and tau [N, nv] with the joint forces (root rows 0). Needs kinematics
     and com_velocity; qdd's root rows are overwritten."""
+    v = i % m.nvariant
     for b in range(1, m.nbody):
         if m.body_parent[b] == 0:
             da = free_root_dof(m, b)
@@ -373,7 +376,7 @@ def hybrid(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d
                     F = inertia_mul(d.crb_I[b, i], d.crb_h[b, i], d.crb_m[b, i], d.cdof[da + k, i])
                     for l in range(6):
                         A[l, k] = wp.dot(d.cdof[da + l, i], F)
-                    A[k, k] = A[k, k] + m.dof_armature[da + k]
+                    A[k, k] = A[k, k] + m.dof_armature[v, da + k]
                     rhs[k] = -d.vec[da + k, i]
                 x = solve_spd6(A, rhs)
                 acc = wp.spatial_vector()

@@ -144,24 +144,36 @@ def test_unsupported_humanoid_falls_freely(humanoid, device):
     np.testing.assert_allclose(tau[0, 6:], 0, atol=1e-3)
 
 
-def test_variants_match_mujoco_with_scaled_model(humanoid, rng, device):
-    """Per-instance body scale, mass and strength; the reference is MuJoCo on a rescaled MjModel."""
+@pytest.mark.parametrize("name", ["humanoid", "slider_pendulum", "two_free_bodies"])
+def test_variants_match_mujoco_with_scaled_model(name, write_mjcf, rng, device):
+    """Per-instance body scale, mass and strength; the reference is MuJoCo on a rescaled MjModel:
+    lengths x s, masses x s^3, inertias x s^5, and the joints' passive parts on the scaled body's
+    own length and time scales: armature, damping and stiffness x s^5, s^4.5, s^4 about hinges
+    and balls, x s^3, s^2.5, s^2 along slides and a free joint's position (all x the mass scale)."""
+    base = _load(name, write_mjcf)
     scale, mass = np.array([0.85, 1.0, 1.15]), np.array([1.2, 0.9, 1.0])
-    ch = humanoid.with_variants(body_scale=scale, mass_scale=mass, strength_scale=[0.5, 1.0, 2.0])
+    ch = base.with_variants(body_scale=scale, mass_scale=mass, strength_scale=[0.5, 1.0, 2.0])
     assert ch.num_variants == 3
     q, qd, qdd = random_states(ch, 6, rng)
     tau = wa.dynamics.inverse_dynamics(ch, q, qd, qdd, device=device)
     M = wa.dynamics.mass_matrix(ch, q, device=device)
-    np.testing.assert_allclose(ch.strength_pos[2], 2 * 1.15 ** 3 * humanoid.strength_pos[0], rtol=1e-6)  # s^3 x strength
+    np.testing.assert_allclose(ch.strength_pos[2], 2 * 1.15 ** 3 * base.strength_pos[0], rtol=1e-6)  # s^3 x strength
     for i in range(6):
         v = i % 3
-        m = mujoco.MjModel.from_xml_path(humanoid.source)
+        m = mujoco.MjModel.from_xml_path(base.source)
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-        s = scale[v]
-        for name in ("body_pos", "body_ipos", "jnt_pos"):
-            getattr(m, name)[:] *= s
-        m.body_mass[:] *= s**3 * mass[v]
-        m.body_inertia[:] *= s**5 * mass[v]
+        s, ms = scale[v], mass[v]
+        for key in ("body_pos", "body_ipos", "jnt_pos"):
+            getattr(m, key)[:] *= s
+        m.body_mass[:] *= s**3 * ms
+        m.body_inertia[:] *= s**5 * ms
+        jt = m.jnt_type[m.dof_jntid]
+        lin = (jt == mujoco.mjtJoint.mjJNT_SLIDE) | ((jt == mujoco.mjtJoint.mjJNT_FREE)
+                                                    & (np.arange(m.nv) - m.jnt_dofadr[m.dof_jntid] < 3))
+        m.dof_armature[:] *= np.where(lin, s**3, s**5) * ms
+        m.dof_damping[:] *= np.where(lin, s**2.5, s**4.5) * ms
+        m.jnt_stiffness[:] *= np.where(m.jnt_type == mujoco.mjtJoint.mjJNT_SLIDE, s**2, s**4) * ms
+        mujoco.mj_setConst(m, mujoco.MjData(m))  # MuJoCo keeps a simple body's inertia from compile time
         ref = mj_eval(m, q[i:i + 1], qd[i:i + 1], qdd[i:i + 1])
         assert rel_err(tau[i:i + 1], ref["qfrc_inverse"]).max() < 1e-4
         assert rel_err(M[i:i + 1], ref["M"]).max() < 1e-4

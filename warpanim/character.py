@@ -230,12 +230,12 @@ class Character:
     jnt_dofadr: np.ndarray
     jnt_pos: np.ndarray                 # [V, njnt, 3] anchor in the body frame, m
     jnt_axis: np.ndarray                # [njnt, 3] unit axis in the body frame
-    jnt_stiffness: np.ndarray           # [njnt] N m / rad (N / m)
+    jnt_stiffness: np.ndarray           # [V, njnt] N m / rad (N / m)
     dof_body: np.ndarray                # [nv]
     dof_jnt: np.ndarray                 # [nv]
     dof_parent: np.ndarray              # [nv] previous DOF on the path to the world, -1 at a root
-    dof_armature: np.ndarray            # [nv] kg m^2 (kg)
-    dof_damping: np.ndarray             # [nv] N m s / rad (N s / m)
+    dof_armature: np.ndarray            # [V, nv] kg m^2 (kg)
+    dof_damping: np.ndarray             # [V, nv] N m s / rad (N s / m)
     dof_range: np.ndarray               # [nv, 2] joint range, rad (m); +-inf where unlimited
     qpos0: np.ndarray                   # [nq] reference configuration (hinge/slide zero offset)
     qpos_spring: np.ndarray             # [nq] spring reference (springref)
@@ -276,8 +276,9 @@ class Character:
     def variant(self, v) -> "Character":
         """Variant v alone, as a character of one variant; or, for an array v [n], a character
         whose variant k is variant v[k] (for the instances that use them)."""
-        per_variant = ("body_pos", "body_ipos", "body_mass", "body_inertia", "jnt_pos", "strength_pos",
-                       "strength_neg", "support_pos", "support_radius", "body_scale")
+        per_variant = ("body_pos", "body_ipos", "body_mass", "body_inertia", "jnt_pos", "jnt_stiffness",
+                       "dof_armature", "dof_damping", "strength_pos", "strength_neg", "support_pos",
+                       "support_radius", "body_scale")
         idx = np.atleast_1d(np.asarray(v, int)) % self.num_variants
         return dataclasses.replace(self, _device_models={},
                                    **{k: _frozen(getattr(self, k)[idx]) for k in per_variant})
@@ -332,8 +333,12 @@ class Character:
         equal density, masses by s^3 and inertias by s^5, and muscle strength (joint torque) by
         s^3: a muscle's force grows with its cross-section (s^2), its moment arm with s. (Gravity's
         torques grow by s^4, so a larger body is still a little weaker for its weight, as people
-        are.) Its contact stiffness and damping scale too (ContactParams). mass_scale scales masses
-        and inertias; strength_scale scales muscle strength on top.
+        are.) Its joints' passive parts scale so that they act on the scaled body as on the
+        unscaled one on its own length and time scales (s, sqrt(s)): rotational armature by s^5
+        (as inertias), damping by s^4.5 and stiffness by s^4; translational ones (slide joints,
+        a free joint's position) by s^3, s^2.5 and s^2. Its contact stiffness and damping scale
+        too (ContactParams). mass_scale scales masses, inertias and the joints' passive parts;
+        strength_scale scales muscle strength on top.
         Each is a scalar or an array of shape [V].
         """
         arrays = [np.atleast_1d(np.asarray(a, float)) for a in (body_scale, mass_scale, strength_scale)
@@ -346,6 +351,12 @@ class Character:
         col = lambda a: np.broadcast_to(np.ones(1) if a is None else np.atleast_1d(np.asarray(a, float)), (V,))  # noqa
         s, ms, ss = col(body_scale), col(mass_scale), col(strength_scale)
         base = lambda a: a[:1]  # noqa: E731  (variants derive from variant 0)
+        jtype = np.asarray(self.jnt_type)
+        # translational DOFs and joints: slides, and a free joint's first three DOFs
+        dof_jnt = np.asarray(self.dof_jnt)
+        linear = (jtype[dof_jnt] == SLIDE) | ((jtype[dof_jnt] == FREE)
+                                              & (np.arange(self.nv) - np.asarray(self.jnt_dofadr)[dof_jnt] < 3))
+        power = lambda rot, lin, lin_mask: (s[:, None] ** np.where(lin_mask, lin, rot)) * ms[:, None]  # noqa: E731
         return dataclasses.replace(
             self,
             body_pos=_frozen(base(self.body_pos) * s[:, None, None]),
@@ -353,6 +364,9 @@ class Character:
             body_mass=_frozen(base(self.body_mass) * (s**3 * ms)[:, None]),
             body_inertia=_frozen(base(self.body_inertia) * (s**5 * ms)[:, None, None]),
             jnt_pos=_frozen(base(self.jnt_pos) * s[:, None, None]),
+            jnt_stiffness=_frozen(base(self.jnt_stiffness) * power(4.0, 2.0, jtype == SLIDE)),
+            dof_armature=_frozen(base(self.dof_armature) * power(5.0, 3.0, linear)),
+            dof_damping=_frozen(base(self.dof_damping) * power(4.5, 2.5, linear)),
             strength_pos=_frozen(base(self.strength_pos) * (s**3 * ss)[:, None]),
             strength_neg=_frozen(base(self.strength_neg) * (s**3 * ss)[:, None]),
             support_pos=_frozen(base(self.support_pos) * s[:, None, None]),
@@ -429,10 +443,10 @@ def _from_mj_model(m: mujoco.MjModel, name: str, source: str, text: str | None) 
         body_inertia=V(m.body_inertia),
         jnt_type=_frozen(m.jnt_type, np.int32), jnt_qposadr=_frozen(m.jnt_qposadr, np.int32),
         jnt_dofadr=_frozen(m.jnt_dofadr, np.int32), jnt_pos=V(m.jnt_pos), jnt_axis=_frozen(m.jnt_axis),
-        jnt_stiffness=_frozen(stiffness),
+        jnt_stiffness=V(stiffness),
         dof_body=_frozen(m.dof_bodyid, np.int32), dof_jnt=_frozen(m.dof_jntid, np.int32),
-        dof_parent=_frozen(m.dof_parentid, np.int32), dof_armature=_frozen(m.dof_armature),
-        dof_damping=_frozen(damping), dof_range=_frozen(dof_range),
+        dof_parent=_frozen(m.dof_parentid, np.int32), dof_armature=V(m.dof_armature),
+        dof_damping=V(damping), dof_range=_frozen(dof_range),
         qpos0=_frozen(m.qpos0), qpos_spring=_frozen(m.qpos_spring), gravity=_frozen(gravity),
         strength_pos=V(pos), strength_neg=V(neg),
         support_point_names=sp_names, support_body=_frozen(sp_body, np.int32),
