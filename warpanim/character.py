@@ -351,12 +351,11 @@ class Character:
         col = lambda a: np.broadcast_to(np.ones(1) if a is None else np.atleast_1d(np.asarray(a, float)), (V,))  # noqa
         s, ms, ss = col(body_scale), col(mass_scale), col(strength_scale)
         base = lambda a: a[:1]  # noqa: E731  (variants derive from variant 0)
-        jtype = np.asarray(self.jnt_type)
-        # translational DOFs and joints: slides, and a free joint's first three DOFs
-        dof_jnt = np.asarray(self.dof_jnt)
+        jtype, dof_jnt = np.asarray(self.jnt_type), np.asarray(self.dof_jnt)
+        # translational: slide joints and a free joint's first three DOFs (its position)
         linear = (jtype[dof_jnt] == SLIDE) | ((jtype[dof_jnt] == FREE)
                                               & (np.arange(self.nv) - np.asarray(self.jnt_dofadr)[dof_jnt] < 3))
-        power = lambda rot, lin, lin_mask: (s[:, None] ** np.where(lin_mask, lin, rot)) * ms[:, None]  # noqa: E731
+        passive = lambda rot, lin, is_lin: s[:, None] ** np.where(is_lin, lin, rot) * ms[:, None]  # noqa: E731
         return dataclasses.replace(
             self,
             body_pos=_frozen(base(self.body_pos) * s[:, None, None]),
@@ -364,9 +363,9 @@ class Character:
             body_mass=_frozen(base(self.body_mass) * (s**3 * ms)[:, None]),
             body_inertia=_frozen(base(self.body_inertia) * (s**5 * ms)[:, None, None]),
             jnt_pos=_frozen(base(self.jnt_pos) * s[:, None, None]),
-            jnt_stiffness=_frozen(base(self.jnt_stiffness) * power(4.0, 2.0, jtype == SLIDE)),
-            dof_armature=_frozen(base(self.dof_armature) * power(5.0, 3.0, linear)),
-            dof_damping=_frozen(base(self.dof_damping) * power(4.5, 2.5, linear)),
+            jnt_stiffness=_frozen(base(self.jnt_stiffness) * passive(4.0, 2.0, jtype == SLIDE)),
+            dof_armature=_frozen(base(self.dof_armature) * passive(5.0, 3.0, linear)),
+            dof_damping=_frozen(base(self.dof_damping) * passive(4.5, 2.5, linear)),
             strength_pos=_frozen(base(self.strength_pos) * (s**3 * ss)[:, None]),
             strength_neg=_frozen(base(self.strength_neg) * (s**3 * ss)[:, None]),
             support_pos=_frozen(base(self.support_pos) * s[:, None, None]),
