@@ -1,6 +1,7 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,compliance]
+        [--implicit-contact]  (the scene's contact damping made implicit: ContactParams.implicit_damping)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
   --sigma (0.02, 0.05), set down on the ground (wa.dynamics.set_down: the root moved so that the
@@ -53,6 +54,7 @@ FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
+CONTACT = wa.ContactParams()  # the scene's contact (main: --implicit-contact)
 
 
 def upright(sim):
@@ -84,7 +86,7 @@ def perturbed(ch, n, sigma, seed=0):
 
 
 def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
-    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None)
+    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
     sim.set_state(perturbed(ch, n, sigma), np.zeros((n, ch.nv)))
     rest, stand = ch.rest_pose()[0], library()["stand"]
     for k, name in enumerate(ch.dof_names[6:], 6):
@@ -111,7 +113,7 @@ def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False):
     rng = np.random.default_rng(seed)
     stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
     ch = wa.load_character("humanoid").with_variants(body_scale=scale)
-    sim = wa.Simulation(ch, n, device=dev, outcomes=outcomes)
+    sim = wa.Simulation(ch, n, device=dev, outcomes=outcomes, contact=CONTACT)
     sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
     if keys_only:
         cycles = int(np.ceil(steps(stride).max() / 2))
@@ -170,8 +172,11 @@ def main(argv=None):
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--only", default="stance,walk,push,compliance")
+    p.add_argument("--implicit-contact", action="store_true",
+                   help="the scene's contact damping made implicit (ContactParams.implicit_damping)")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
+    CONTACT.implicit_damping = args.implicit_contact
     dev, only = resolve_device(args.device), set(args.only.split(","))
     ch, n = wa.load_character("humanoid"), args.instances
     comp = Compliance() if "compliance" in only else None

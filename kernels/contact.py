@@ -8,7 +8,9 @@ surface it penetrates (the plane z = ground_z, or any box) it gets
   sliding, the anchor follows so that the spring carries exactly the Coulomb limit. This is
   Coulomb friction regularised by a spring: no creep while sticking, no chatter at zero speed.
 The forces become per-body external forces xfrc [N, nbody, 6] (force, torque about the CoM,
-world frame) for the dynamics; ``support`` [N, nsp] records which points touch.
+world frame) for the dynamics; ``support`` [N, nsp] records which points touch, and ``cdamp``
+[N, nsp, 7] each point's normal damping where it acts (kernels/dynamics.py, contact_damping: with
+``implicit``, the step makes it implicit).
 """
 
 import warp as wp
@@ -27,6 +29,7 @@ class Contact:
     tangent_stiffness: float
     tangent_damping: float
     friction: float
+    implicit: int  # 1: the step makes the normal damping implicit (dynamics.contact_damping)
     ground: int  # 1: the plane z = ground_z exists
     ground_z: float
     nbox: int
@@ -70,10 +73,13 @@ def nearest_surface(c: Contact, x: wp.vec3):
 @wp.func
 def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dtype=int),
                    anchor: wp.array2d(dtype=wp.vec3), xfrc: wp.array3d(dtype=float),
-                   fsp: wp.array3d(dtype=float)):
+                   fsp: wp.array3d(dtype=float), cdamp: wp.array3d(dtype=float)):
     """Add the contact forces of instance i to xfrc [N, nbody, 6]; each support point's own to
     fsp [N, nsp, 6] (force N, torque about its body's CoM N m, world; 0 where it does not touch);
-    update support and anchor. Needs kinematics and com_velocity."""
+    update support and anchor; and each point's normal damping to cdamp [N, nsp, 7]: the contact
+    point (world, m), the surface normal and the damping (N s/m; 0 where the normal force is
+    clamped at 0), all 0 where it does not touch.
+    Needs kinematics and com_velocity."""
     v = i % m.nvariant
     # the scene's contact is for body scale 1; a variant of scale L gets stiffness x L^2 and
     # damping x L^2.5, so that its contact is the unscaled one's on its own length and time scales
@@ -88,13 +94,18 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
         touching = int(0)
         for k in range(6):
             fsp[i, s, k] = 0.0
+        for k in range(7):
+            cdamp[i, s, k] = 0.0
         if depth > 0.0:
             n = wp.vec3(hit[0], hit[1], hit[2])
             p = center - r * n
             cv = d.cvel[b, i]
             vel = wp.spatial_bottom(cv) + wp.cross(wp.spatial_top(cv), p - d.xorigin[m.body_root[b], i])
             vn = wp.dot(vel, n)
-            fn = wp.max(ks * c.stiffness * depth - cs * c.damping * vn, 0.0)
+            fn = ks * c.stiffness * depth - cs * c.damping * vn
+            if fn > 0.0:
+                cdamp[i, s, 6] = cs * c.damping
+            fn = wp.max(fn, 0.0)
             if support[i, s] == 0:
                 anchor[i, s] = p
             x = p - anchor[i, s]
@@ -105,6 +116,9 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
             if f > limit:
                 ft = ft * (limit / f)
                 anchor[i, s] = p + ft / (ks * c.tangent_stiffness)
+            for k in range(3):
+                cdamp[i, s, k] = p[k]
+                cdamp[i, s, 3 + k] = n[k]
             F = n * fn + ft
             T = wp.cross(p - d.xipos[b, i], F)
             for k in range(3):

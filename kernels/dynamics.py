@@ -314,16 +314,51 @@ def forward(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2
     kinematics(m, d, i, q)
     com_velocity(m, d, i, qd)
     composite_inertia(m, d, i)
-    accelerations(m, d, i, q, qd, tau, with_tau, xfrc, with_xfrc, qdd, tau, 0.0)
+    accelerations(m, d, i, q, qd, tau, with_tau, xfrc, with_xfrc, qdd, tau, 0.0, xfrc, 0)
+
+
+@wp.func
+def point_motion(cdof: wp.spatial_vector, r: wp.vec3):
+    """Velocity (m/s) of a point at r (world, from its tree's origin) per unit velocity of a DOF
+    whose motion subspace is cdof: a column of the point's Jacobian."""
+    return wp.spatial_bottom(cdof) + wp.cross(wp.spatial_top(cdof), r)
+
+
+@wp.func
+def contact_damping(m: Model, d: Data, i: int, cdamp: wp.array3d(dtype=float), h: float):
+    """d.M += h J^T c n n^T J over the support points that touch: each point's normal contact
+    damping c (N s/m) along the surface normal n (cdamp [N, nsp, 7], kernels/contact.py) made
+    implicit over a step of h s, so that the damper stays stable on a light segment (a toe
+    about the ankle has an effective mass of a few hundred grams) at any c h / m. J's non-zeros
+    are the DOFs on the point's path to the root, so J^T J keeps M's tree sparsity (every pair
+    of them is a DOF and one of its ancestors). Needs mass_matrix of this q."""
+    for s in range(m.nsp):
+        c = cdamp[i, s, 6]
+        b = m.sp_body[s]
+        while b > 0 and m.body_dofnum[b] == 0:  # welded bodies move with their parent's DOFs
+            b = m.body_parent[b]
+        if c > 0.0 and b > 0:
+            n = wp.vec3(cdamp[i, s, 3], cdamp[i, s, 4], cdamp[i, s, 5])
+            r = wp.vec3(cdamp[i, s, 0], cdamp[i, s, 1], cdamp[i, s, 2]) - d.xorigin[m.body_root[b], i]
+            last = m.body_dofadr[b] + m.body_dofnum[b] - 1
+            al = m.dof_madr[last]
+            for a in range(m.dof_mnnz[last]):  # the DOFs on the path, and with each its ancestors
+                ka = m.m_col[al + a]
+                ja = h * c * wp.dot(n, point_motion(d.cdof[ka, i], r))
+                ak = m.dof_madr[ka]
+                for e in range(m.dof_mnnz[ka]):
+                    d.M[ak + e, i] = d.M[ak + e, i] + ja * wp.dot(n, point_motion(d.cdof[m.m_col[ak + e], i], r))
 
 
 @wp.func
 def accelerations(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
                   tau: wp.array2d(dtype=float), with_tau: int, xfrc: wp.array3d(dtype=float), with_xfrc: int,
-                  qdd: wp.array2d(dtype=float), damp: wp.array2d(dtype=float), h: float):
+                  qdd: wp.array2d(dtype=float), damp: wp.array2d(dtype=float), h: float,
+                  cdamp: wp.array3d(dtype=float), with_cdamp: int):
     """``forward`` after kinematics, com_velocity and composite_inertia of this q, qd. With
     h > 0, tau's damping damp [N, nv] (-d tau / d qd) is made implicit over a step of h s:
-    (M + h diag(damp)) qdd = tau - c + ..., as MuJoCo's implicit damping; h = 0: plain M."""
+    (M + h diag(damp)) qdd = tau - c + ..., as MuJoCo's implicit damping; and with with_cdamp,
+    the contact's normal damping too (contact_damping); h = 0: plain M."""
     rne(m, d, i, q, qd, qdd, 0, xfrc, with_xfrc)
     for k in range(m.nv):
         t = -d.vec[k, i]
@@ -334,6 +369,8 @@ def accelerations(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.
     if h > 0.0:
         for k in range(m.nv):
             d.M[m.dof_madr[k], i] = d.M[m.dof_madr[k], i] + h * damp[i, k]
+        if with_cdamp:
+            contact_damping(m, d, i, cdamp, h)
     factor(m, d, i)
     solve(m, d, i)
     for k in range(m.nv):

@@ -14,7 +14,8 @@ previous step, or ``sense_kernel`` after a state change, left in Data and State)
    when inverse dynamics compensated the scuff;
 4. muscle pairs: real forces from the needed ones, strains updated;
 5. forward dynamics with the real forces and the external forces, the muscles' force-velocity
-   damping made implicit ((M + dt D) qdd, D = -d tau / d qd); semi-implicit Euler;
+   damping made implicit ((M + dt D) qdd, D = -d tau / d qd), and the contact's normal damping
+   where the scene asks for it (ContactParams.implicit_damping); semi-implicit Euler;
 2'. kinematics, support points and contact forces of the new state (for conditions and the next step);
 6. re-interpolation: the next step's qdd_cmd from the actual p, p', the actual p'' filtered
    over 50 ms (see below) and the ideal at t + H, held within the joint's range (a key past it
@@ -89,6 +90,7 @@ class State:
     xfrc: wp.array3d(dtype=float)  # [N, nbody, 6] external forces of the step (contact + push)
     xfrc_id: wp.array3d(dtype=float)  # [N, nbody, 6] those the inverse dynamics expects (step 3)
     fsp: wp.array3d(dtype=float)  # [N, nsp, 6] contact force and torque (about the body's CoM) per support point
+    cdamp: wp.array3d(dtype=float)  # [N, nsp, 7] each point's normal contact damping (kernels/contact.py), made implicit
     seg_t: wp.array3d(dtype=float)  # [N, nv, S] spline segment start times, s
     seg_c: wp.array3d(dtype=wp.vec4)  # [N, nv, S] segment coefficients
     seg_n: wp.array2d(dtype=int)  # [N, nv] number of segments; -1: limp (muscles off, no ideal)
@@ -117,7 +119,7 @@ def sense(m: Model, c: Contact, st: State, d: Data, i: int):
     for b in range(m.nbody - 1):
         for k in range(6):
             st.xfrc[i, b, k] = 0.0
-    contact_forces(m, c, d, i, st.support, st.anchor, st.xfrc, st.fsp)
+    contact_forces(m, c, d, i, st.support, st.anchor, st.xfrc, st.fsp, st.cdamp)
 
 
 @wp.kernel
@@ -199,7 +201,7 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
                 rate = wp.max(rate, wp.max(strain_rate(mu, k, s0, st.strain[i, k, 0], dt),
                                            strain_rate(mu, k, s1, st.strain[i, k, 1], dt)))
     # 5. forward dynamics and integration, unless the state runs away
-    accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd, st.damp, dt)
+    accelerations(m, d, i, st.q, st.qd, st.tau, 1, st.xfrc, 1, st.qdd, st.damp, dt, st.cdamp, c.implicit)
     ok = int(1)
     for k in range(m.nv):
         w = st.qd[i, k] + dt * st.qdd[i, k]

@@ -129,7 +129,9 @@ class PenaltyContact:
     contacts switched off: per corner below z = 0 a normal spring and damper (N/m, N s/m), a
     stiction spring and damper to an anchor set where the corner touches down, Coulomb's limit
     (the anchor dragged along while sliding). ``params`` has ContactParams' attributes.
-    ``apply`` puts the forces of the state in d (after mj_forward) into d.qfrc_applied."""
+    ``apply`` puts the forces of the state in d (after mj_forward) into d.qfrc_applied, and
+    their normal damping in generalized coordinates, sum c J_z^T J_z over the corners whose
+    normal force is not clamped at 0, into ``damping`` [nv, nv], which the step makes implicit."""
 
     def __init__(self, m, params, prefix):
         self.k, self.c, self.mu = params.stiffness, params.damping, params.friction
@@ -142,6 +144,7 @@ class PenaltyContact:
 
     def apply(self, m, d):
         d.qfrc_applied[:] = 0.0
+        self.damping = np.zeros((m.nv, m.nv))
         for g in self.geoms:
             b = m.geom_bodyid[g]
             for k, p in enumerate(d.geom_xpos[g] + self.local[g] @ d.geom_xmat[g].reshape(3, 3).T):
@@ -150,7 +153,10 @@ class PenaltyContact:
                     continue
                 mujoco.mj_jac(m, d, self.jac, None, p, b)
                 v = self.jac @ d.qvel
-                fn = max(-self.k * p[2] - self.c * v[2], 0.0)
+                fn = -self.k * p[2] - self.c * v[2]
+                if fn > 0.0:
+                    self.damping += self.c * np.outer(self.jac[2], self.jac[2])
+                fn = max(fn, 0.0)
                 a = self.anchor.setdefault((g, k), p.copy())
                 ft = -self.kt * (p - a) - self.ct * v
                 ft[2] = 0.0

@@ -177,6 +177,7 @@ ground_z = 0.0
 friction = 0.7
 stiffness = 90000.0
 damping = 150.0
+implicit_damping = true
 [[environment.box]]
 center = [5.0, 0.0, 0.5]
 size = [1.0, 1.0, 1.0]
@@ -251,7 +252,7 @@ def test_every_key_of_a_full_scene_parses_and_runs(tmp_path):
     assert (scene.dt, scene.duration, scene.fps, scene.tick) == (0.002, 0.3, 10.0, 0.01)
     assert np.allclose(scene.gravity, [0, 0, -9.0])
     c = scene.contact
-    assert (c.friction, c.stiffness, c.damping) == (0.7, 90000.0, 150.0)
+    assert (c.friction, c.stiffness, c.damping, c.implicit_damping) == (0.7, 90000.0, 150.0, True)
     assert len(c.boxes) == 1 + 3 + 1
     # the ramp's top face rises from the ground at its start to length sin(angle) at its far end
     centre, half, quat = c.boxes[-1]
@@ -306,6 +307,7 @@ count = 3
 
 @pytest.mark.parametrize("extra, match", [
     ("[environment]\nground = \"yes\"\n", "environment.ground: must be true or false"),
+    ("[environment]\nimplicit_damping = 1\n", "environment.implicit_damping: must be true or false"),
     ("[[environment.box]]\nsize = [1, -1, 1]\n", r"environment.box\[0\].size: every size must be > 0"),
     ("[[environment.steps]]\ncount = 0\n", r"environment.steps\[0\].count: must be an integer >= 1"),
     ("[[environment.ramp]]\nangle = 60\n", r"environment.ramp\[0\].angle: must be a number > 0, <= 45"),

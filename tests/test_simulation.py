@@ -256,11 +256,14 @@ BOX = """<mujoco><worldbody><body name="box" pos="0 0 {z}"><freejoint/>
   <geom type="box" size="0.15 0.1 0.05" mass="10"/></body></worldbody></mujoco>"""
 
 
-def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
+@pytest.mark.parametrize("implicit", [False, True])
+def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device, implicit):
     """The accelerations the contact gives a humanoid pressed into the ground, tilted and moving
     (normal springs and dampers and the tangential dampers of a touchdown, on some corners of
     each foot), against the same model on MuJoCo's Jacobians (float64): each instance minus a
-    twin 1 m up, which leaves the contact's share (muscles off, one short step)."""
+    twin 1 m up, which leaves the contact's share (muscles off, one short step of h), the
+    contact's normal damping D = sum c J_z^T J_z made implicit where the scene asks for it:
+    (M + h D)^-1 (f + J^T F) - M^-1 f (D = 0 where it does not)."""
     from warpanim.dynamics import set_down
     rng = np.random.default_rng(3)
     q = np.repeat(set_down(humanoid, humanoid.rest_pose(), 5e-4), 3, 0)
@@ -270,7 +273,7 @@ def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
     lifted = q.copy()
     lifted[:, 2] += 1.0
     dt = 1e-5
-    sim = wa.Simulation(humanoid, 6, dt=dt, device=device)
+    sim = wa.Simulation(humanoid, 6, dt=dt, device=device, contact=wa.ContactParams(implicit_damping=implicit))
     sim.set_state(np.concatenate([q, lifted]), np.concatenate([qd, qd]))
     sim.relax([n for k, n in enumerate(humanoid.dof_names) if k >= 6])
     sim.step(1)
@@ -287,7 +290,8 @@ def test_contact_forces_match_the_model_on_mujocos_kinematics(humanoid, device):
         mujoco.mj_forward(m, d)
         contact.apply(m, d)
         mujoco.mj_fullM(m, d, M)
-        ref = np.linalg.solve(M, d.qfrc_applied)
+        f = d.qfrc_passive - d.qfrc_bias
+        ref = np.linalg.solve(M + implicit * dt * contact.damping, f + d.qfrc_applied) - np.linalg.solve(M, f)
         np.testing.assert_allclose(ours[i], ref, atol=1e-3 * np.abs(ref).max())
 
 
@@ -398,6 +402,29 @@ def test_box_dropped_comes_to_rest_without_drift(write_mjcf, device):
     # resting flat on its face: penetration m g / (4 k)
     np.testing.assert_allclose(sim.q[0, 2], 0.05 - 10 * 9.81 / (4 * wa.ContactParams().stiffness), atol=2e-4)
     assert sim.support.sum() == 4
+
+
+def test_contact_damping_is_implicit_on_a_light_body(write_mjcf, device):
+    """A 1 kg box dropped onto the ground with 2000 N s/m of normal damping per corner: 4 c dt / m = 8
+    per step, four times what an explicit damper takes (c dt / m < 2; the springs, 4 k dt^2 / m
+    = 0.4, are well within theirs). The contact's damping is made implicit in the step
+    (kernels/dynamics.py, contact_damping, ContactParams.implicit_damping): the box comes to rest
+    on its face, without jitter, sunk by m g / (4 k); with the damping explicit, it blows up."""
+    ch = wa.load_character(write_mjcf(BOX.format(z=0.08).replace('mass="10"', 'mass="1"')))
+    contact = wa.ContactParams(damping=2000.0, implicit_damping=True)
+    sim = wa.Simulation(ch, 1, dt=1e-3, device=device, contact=contact)
+    sim.set_state(np.array([[0, 0, 0.08, np.cos(0.05), np.sin(0.05), 0, 0]]), np.array([[0, 0, -0.5, 0, 0, 0]]))
+    sim.step(1000)
+    assert sim.status[0] == 0
+    q1 = sim.q.copy()
+    sim.step(500)
+    assert np.abs(sim.q - q1).max() < 1e-6 and np.abs(sim.qd).max() < 1e-4
+    np.testing.assert_allclose(sim.q[0, 2], 0.05 - 9.81 / (4 * contact.stiffness), atol=1e-6)
+    assert sim.support.sum() == 4
+    explicit = wa.Simulation(ch, 1, dt=1e-3, device=device, contact=wa.ContactParams(damping=2000.0))
+    explicit.set_state(np.array([[0, 0, 0.08, np.cos(0.05), np.sin(0.05), 0, 0]]), np.array([[0, 0, -0.5, 0, 0, 0]]))
+    explicit.step(1000)
+    assert explicit.status[0] == 1  # failed: a runaway state
 
 
 def test_box_on_static_box(write_mjcf, device):

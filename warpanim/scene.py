@@ -249,7 +249,8 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
     tick = c.number(sim, "tick", "simulation", lo=dt) if "tick" in sim else None
 
     env = c.table(data.get("environment", {}), "environment",
-                  {"ground", "ground_z", "friction", "stiffness", "damping", "box", "steps", "ramp"})
+                  {"ground", "ground_z", "friction", "stiffness", "damping", "implicit_damping", "box", "steps",
+                   "ramp"})
     contact = ContactParams()
     if not isinstance(env.get("ground", True), bool):
         c.add("environment.ground", f"must be true or false, got {env.get('ground')!r}")
@@ -258,6 +259,9 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
     contact.friction = c.number(env, "friction", "environment", contact.friction, lo=0)
     contact.stiffness = c.number(env, "stiffness", "environment", contact.stiffness, lo=0, lo_open=True)
     contact.damping = c.number(env, "damping", "environment", contact.damping, lo=0)
+    if not isinstance(env.get("implicit_damping", False), bool):
+        c.add("environment.implicit_damping", f"must be true or false, got {env.get('implicit_damping')!r}")
+    contact.implicit_damping = bool(env.get("implicit_damping", False))
     for j, box in enumerate(env.get("box", [])):
         key = f"environment.box[{j}]"
         box = c.table(box, key, {"center", "size", "yaw"})

@@ -52,6 +52,10 @@ class ContactParams:
     friction: float = 0.9  # Coulomb coefficient
     tangent_stiffness: float = 1.0e5  # N/m, stiction spring
     tangent_damping: float = 200.0  # N s/m
+    # the normal damping made implicit in the step (kernels/dynamics.py, contact_damping): stable
+    # at any damping on light segments; off by default until the jump and sit_down are re-tuned
+    # for it (docs/motions.md, "The contact's damping made implicit")
+    implicit_damping: bool = False
     ground: bool = True  # the plane z = ground_z
     ground_z: float = 0.0
     boxes: list = dataclasses.field(default_factory=list)  # (center xyz, half sizes xyz, quat wxyz or None)
@@ -123,6 +127,7 @@ class Simulation:
         nsp = max(len(ch.support_point_names), 1)
         st.support, st.anchor = z((n, nsp), int), z((n, nsp), wp.vec3)
         st.xfrc, st.xfrc_id, st.fsp = z((n, ch.nbody, 6)), z((n, ch.nbody, 6)), z((n, nsp, 6))
+        st.cdamp = z((n, nsp, 7))
         st.seg_t, st.seg_c = z((n, nv, self.max_keys)), z((n, nv, self.max_keys), wp.vec4)
         st.seg_n, st.hold, st.end_t = z((n, nv), int), z((n, nv)), z((n, nv))
         P = self.max_pushes
@@ -140,7 +145,7 @@ class Simulation:
         c = Contact()
         for k in ("stiffness", "damping", "tangent_stiffness", "tangent_damping", "friction", "ground_z"):
             setattr(c, k, float(getattr(p, k)))
-        c.ground, c.nbox = int(p.ground), len(p.boxes)
+        c.ground, c.nbox, c.implicit = int(p.ground), len(p.boxes), int(bool(p.implicit_damping))
         boxes = p.boxes or [((0, 0, 0), (1, 1, 1), None)]
         quat = [np.asarray(b[2] if len(b) > 2 and b[2] is not None else (1, 0, 0, 0), float) for b in boxes]
         c.box_pos = wp.array(np.array([b[0] for b in boxes], np.float32), dtype=wp.vec3, device=self.device)
