@@ -38,7 +38,8 @@ class ContactParams:
     Defaults, for dt = 1 ms and the 70 kg humanoid: a standing body needs a rotational contact
     stiffness (sum of k x^2 over its sole points) well above m g h, or the rigid posture tips
     over on its springs like an inverted pendulum: 1e5 N/m per point gives about 5x (0.4 mm of
-    penetration standing); damping is limited by the explicit step on a light foot (c dt / m < 2).
+    penetration standing); damping is limited by the explicit step on a light foot (c dt / m < 2),
+    unless implicit_damping makes its normal part implicit.
     Stiffnesses and dampings are for body scale 1: a variant of body scale s (Character.
     with_variants) gets them times s^2 and s^2.5, so that its contact is the unscaled one's on its
     own length and time scales (s, sqrt(s)): the same sinkage for its size under its own weight,
