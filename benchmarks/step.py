@@ -1,13 +1,14 @@
 """Throughput of the full simulation step against MuJoCo Warp and MuJoCo, same models, same run.
 
-    python benchmarks/step.py [--device cuda:0] [--sizes 1,64,1024,8192,65536] [--steps 100]
+    python benchmarks/step.py [--device cuda:0] [--sizes 1,64,1024,8192,65536] [--steps 100] [--implicit-contact]
 
 Models: warpanim's humanoid and MuJoCo Warp's test humanoid (mujoco_warp/test_data/humanoid).
 warpanim runs its fused step (contact, hybrid inverse dynamics, muscles, forward dynamics,
 re-interpolation) at its stable dt = 1 ms, a chunk of ``--steps`` steps as one CUDA graph;
 MuJoCo Warp runs ``mjw.step`` at each model's own timestep, also captured; MuJoCo runs mj_step
 on one CPU thread. Reported: ns per character-step and simulated character-seconds per wall
-second (N dt / time per step). Prints a table and appends it to benchmarks/RESULTS.md.
+second (N dt / time per step). --implicit-contact: warpanim's contact damping made implicit
+(ContactParams.implicit_damping). Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -26,8 +27,9 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report, timeit  # noqa: E402
 
 
-def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None):
-    sim = wa.Simulation(ch, n, dt=dt, device=dev, block_dim=block_dim)
+def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None, implicit=False):
+    sim = wa.Simulation(ch, n, dt=dt, device=dev, block_dim=block_dim,
+                        contact=wa.ContactParams(implicit_damping=implicit))
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
     t = timeit(lambda: sim.step(steps), sync) / steps
     failed = int((sim.status != 0).sum())
@@ -75,6 +77,7 @@ def main(argv=None):
     p.add_argument("--no-results", action="store_true")
     p.add_argument("--only-ours", action="store_true", help="only warpanim's humanoid (beside its peers)")
     p.add_argument("--block-dims", default=None, help="also time warpanim's step at these CUDA block sizes")
+    p.add_argument("--implicit-contact", action="store_true", help="warpanim's contact damping made implicit")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
     cuda = wp.get_device(dev).is_cuda
@@ -90,7 +93,7 @@ def main(argv=None):
         mjm = mujoco.MjModel.from_xml_path(ch.source)
         cpu_t, cpu_dt = bench_mujoco_cpu(mjm)
         for n in sizes:
-            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps)
+            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps, implicit=args.implicit_contact)
             mw = bench_mujoco_warp(mjm, n, dev, args.steps) if cuda else None
             ours = n * dt / t
             theirs = n * mw[1] / mw[0] if mw else None
