@@ -76,9 +76,9 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
                    fsp: wp.array3d(dtype=float), cdamp: wp.array3d(dtype=float)):
     """Add the contact forces of instance i to xfrc [N, nbody, 6]; each support point's own to
     fsp [N, nsp, 6] (force N, torque about its body's CoM N m, world; 0 where it does not touch);
-    update support and anchor; and each point's normal damping to cdamp [N, nsp, 7]: the contact
-    point (world, m), the surface normal and the damping (N s/m; 0 where the normal force is
-    clamped at 0), all 0 where it does not touch.
+    update support and anchor; and, where c.implicit, each point's normal damping to cdamp
+    [N, nsp, 7]: the contact point (world, m), the surface normal and the damping (N s/m; 0
+    where the normal force is clamped at 0), all 0 where it does not touch.
     Needs kinematics and com_velocity."""
     v = i % m.nvariant
     # the scene's contact is for body scale 1; a variant of scale L gets stiffness x L^2 and
@@ -94,8 +94,9 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
         touching = int(0)
         for k in range(6):
             fsp[i, s, k] = 0.0
-        for k in range(7):
-            cdamp[i, s, k] = 0.0
+        if c.implicit:
+            for k in range(7):
+                cdamp[i, s, k] = 0.0
         if depth > 0.0:
             n = wp.vec3(hit[0], hit[1], hit[2])
             p = center - r * n
@@ -103,7 +104,7 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
             vel = wp.spatial_bottom(cv) + wp.cross(wp.spatial_top(cv), p - d.xorigin[m.body_root[b], i])
             vn = wp.dot(vel, n)
             fn = ks * c.stiffness * depth - cs * c.damping * vn
-            if fn > 0.0:
+            if c.implicit and fn > 0.0:
                 cdamp[i, s, 6] = cs * c.damping
             fn = wp.max(fn, 0.0)
             if support[i, s] == 0:
@@ -116,9 +117,10 @@ def contact_forces(m: Model, c: Contact, d: Data, i: int, support: wp.array2d(dt
             if f > limit:
                 ft = ft * (limit / f)
                 anchor[i, s] = p + ft / (ks * c.tangent_stiffness)
-            for k in range(3):
-                cdamp[i, s, k] = p[k]
-                cdamp[i, s, 3 + k] = n[k]
+            if c.implicit:
+                for k in range(3):
+                    cdamp[i, s, k] = p[k]
+                    cdamp[i, s, 3 + k] = n[k]
             F = n * fn + ft
             T = wp.cross(p - d.xipos[b, i], F)
             for k in range(3):

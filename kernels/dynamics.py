@@ -98,6 +98,7 @@ class Data:
     cfrc: wp.array2d(dtype=wp.spatial_vector)  # [nbody, N]
     M: wp.array2d(dtype=float)  # [nnz, N] sparse mass matrix, then its L^T D L factor
     vec: wp.array2d(dtype=float)  # [nv, N] generalized-force / acceleration work vector
+    jac: wp.array2d(dtype=float)  # [nv, N] a point's Jacobian along a direction (contact_damping)
 
 
 @wp.func
@@ -342,12 +343,15 @@ def contact_damping(m: Model, d: Data, i: int, cdamp: wp.array3d(dtype=float), h
             r = wp.vec3(cdamp[i, s, 0], cdamp[i, s, 1], cdamp[i, s, 2]) - d.xorigin[m.body_root[b], i]
             last = m.body_dofadr[b] + m.body_dofnum[b] - 1
             al = m.dof_madr[last]
-            for a in range(m.dof_mnnz[last]):  # the DOFs on the path, and with each its ancestors
+            for a in range(m.dof_mnnz[last]):  # n . J on the path
                 ka = m.m_col[al + a]
-                ja = h * c * wp.dot(n, point_motion(d.cdof[ka, i], r))
+                d.jac[ka, i] = wp.dot(n, point_motion(d.cdof[ka, i], r))
+            for a in range(m.dof_mnnz[last]):  # each DOF on the path with its ancestors
+                ka = m.m_col[al + a]
+                ja = h * c * d.jac[ka, i]
                 ak = m.dof_madr[ka]
                 for e in range(m.dof_mnnz[ka]):
-                    d.M[ak + e, i] = d.M[ak + e, i] + ja * wp.dot(n, point_motion(d.cdof[m.m_col[ak + e], i], r))
+                    d.M[ak + e, i] = d.M[ak + e, i] + ja * d.jac[m.m_col[ak + e], i]
 
 
 @wp.func
@@ -594,5 +598,5 @@ def make_data(m: Model, n: int, device, zeroed: bool = True) -> Data:
     d.crb_I, d.crb_h, d.crb_m = z(nb, wp.mat33), z(nb, wp.vec3), z(nb, float)
     d.cdof, d.cdof_dot = z(nv, wp.spatial_vector), z(nv, wp.spatial_vector)
     d.cvel, d.cacc, d.cfrc = z(nb, wp.spatial_vector), z(nb, wp.spatial_vector), z(nb, wp.spatial_vector)
-    d.M, d.vec = z(nnz, float), z(nv, float)
+    d.M, d.vec, d.jac = z(nnz, float), z(nv, float), z(nv, float)
     return d

@@ -132,6 +132,13 @@ class _Checker:
             return default if default is not None else (lo if lo is not None else 0)
         return int(v) if integer else float(v)
 
+    def flag(self, d, k, key, default: bool) -> bool:
+        v = d.get(k, default)
+        if not isinstance(v, bool):
+            self.add(f"{key}.{k}" if key else k, f"must be true or false, got {v!r}")
+            return default
+        return v
+
     def vector(self, d, k, key, n, default=None):
         v = d.get(k, default)
         full = f"{key}.{k}" if key else k
@@ -252,16 +259,12 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
                   {"ground", "ground_z", "friction", "stiffness", "damping", "implicit_damping", "box", "steps",
                    "ramp"})
     contact = ContactParams()
-    if not isinstance(env.get("ground", True), bool):
-        c.add("environment.ground", f"must be true or false, got {env.get('ground')!r}")
-    contact.ground = bool(env.get("ground", True))
+    contact.ground = c.flag(env, "ground", "environment", True)
     contact.ground_z = c.number(env, "ground_z", "environment", 0.0)
     contact.friction = c.number(env, "friction", "environment", contact.friction, lo=0)
     contact.stiffness = c.number(env, "stiffness", "environment", contact.stiffness, lo=0, lo_open=True)
     contact.damping = c.number(env, "damping", "environment", contact.damping, lo=0)
-    if not isinstance(env.get("implicit_damping", False), bool):
-        c.add("environment.implicit_damping", f"must be true or false, got {env.get('implicit_damping')!r}")
-    contact.implicit_damping = bool(env.get("implicit_damping", False))
+    contact.implicit_damping = c.flag(env, "implicit_damping", "environment", False)
     for j, box in enumerate(env.get("box", [])):
         key = f"environment.box[{j}]"
         box = c.table(box, key, {"center", "size", "yaw"})
