@@ -1,7 +1,7 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,compliance]
-        [--implicit-contact]  (the scene's contact damping made implicit: ContactParams.implicit_damping)
+        [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
   --sigma (0.02, 0.05), set down on the ground (wa.dynamics.set_down: the root moved so that the
@@ -54,7 +54,7 @@ FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
-CONTACT = wa.ContactParams()  # the scene's contact (main: --implicit-contact)
+CONTACT = wa.ContactParams()  # the scene's contact (main: --explicit-contact)
 
 
 def upright(sim):
@@ -172,11 +172,11 @@ def main(argv=None):
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--only", default="stance,walk,push,compliance")
-    p.add_argument("--implicit-contact", action="store_true",
-                   help="the scene's contact damping made implicit (ContactParams.implicit_damping)")
+    p.add_argument("--explicit-contact", action="store_true",
+                   help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
-    CONTACT.implicit_damping = args.implicit_contact
+    CONTACT.implicit_damping = not args.explicit_contact
     dev, only = resolve_device(args.device), set(args.only.split(","))
     ch, n = wa.load_character("humanoid"), args.instances
     comp = Compliance() if "compliance" in only else None

@@ -1,14 +1,14 @@
 """Throughput of the full simulation step against MuJoCo Warp and MuJoCo, same models, same run.
 
-    python benchmarks/step.py [--device cuda:0] [--sizes 1,64,1024,8192,65536] [--steps 100] [--implicit-contact]
+    python benchmarks/step.py [--device cuda:0] [--sizes 1,64,1024,8192,65536] [--steps 100] [--explicit-contact]
 
 Models: warpanim's humanoid and MuJoCo Warp's test humanoid (mujoco_warp/test_data/humanoid).
 warpanim runs its fused step (contact, hybrid inverse dynamics, muscles, forward dynamics,
 re-interpolation) at its stable dt = 1 ms, a chunk of ``--steps`` steps as one CUDA graph;
 MuJoCo Warp runs ``mjw.step`` at each model's own timestep, also captured; MuJoCo runs mj_step
 on one CPU thread. Reported: ns per character-step and simulated character-seconds per wall
-second (N dt / time per step). --implicit-contact: warpanim's contact damping made implicit
-(ContactParams.implicit_damping). Prints a table and appends it to benchmarks/RESULTS.md.
+second (N dt / time per step). --explicit-contact: warpanim's contact damping explicit
+(ContactParams.implicit_damping off; on by default). Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report, timeit  # noqa: E402
 
 
-def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None, implicit=False):
+def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None, implicit=True):
     sim = wa.Simulation(ch, n, dt=dt, device=dev, block_dim=block_dim,
                         contact=wa.ContactParams(implicit_damping=implicit))
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
@@ -77,7 +77,7 @@ def main(argv=None):
     p.add_argument("--no-results", action="store_true")
     p.add_argument("--only-ours", action="store_true", help="only warpanim's humanoid (beside its peers)")
     p.add_argument("--block-dims", default=None, help="also time warpanim's step at these CUDA block sizes")
-    p.add_argument("--implicit-contact", action="store_true", help="warpanim's contact damping made implicit")
+    p.add_argument("--explicit-contact", action="store_true", help="warpanim's contact damping explicit")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
     cuda = wp.get_device(dev).is_cuda
@@ -93,7 +93,7 @@ def main(argv=None):
         mjm = mujoco.MjModel.from_xml_path(ch.source)
         cpu_t, cpu_dt = bench_mujoco_cpu(mjm)
         for n in sizes:
-            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps, implicit=args.implicit_contact)
+            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps, implicit=not args.explicit_contact)
             mw = bench_mujoco_warp(mjm, n, dev, args.steps) if cuda else None
             ours = n * dt / t
             theirs = n * mw[1] / mw[0] if mw else None
@@ -108,7 +108,7 @@ def main(argv=None):
         lines += ["", "warpanim humanoid, ns / char-step by CUDA threads per block:", "",
                   "| N | " + " | ".join(str(b) for b in dims) + " |", "|" + "---|" * (len(dims) + 1)]
         for n in sizes:
-            t = [bench_warpanim(ch, n, dev, args.steps, block_dim=b)[0] / n * 1e9 for b in dims]
+            t = [bench_warpanim(ch, n, dev, args.steps, block_dim=b, implicit=not args.explicit_contact)[0] / n * 1e9 for b in dims]
             lines.append(f"| {n} | " + " | ".join(f"{x:,.1f}" for x in t) + " |")
             print(lines[-1], flush=True)
     name = wp.get_device(dev).name if cuda else "CPU (1 thread)"

@@ -2,7 +2,9 @@
 
 Crouch, hold, push off, fly, land, stand up. At every tick the legs are posed as in ``stand``
 (stand.py): the pelvis upright and placed so that the whole body's centre of mass goes over the
-middle of the feet (stand's law, kp and kd), the legs solved in closed form from where the feet
+feet (stand's law, kp and kd, about a point 2 cm ahead of the sole's middle, BALANCE_AT; its
+damping on the root's velocity, and from the touch-down on the CoM's, which the trunk's lean and
+straightening in the landing do not move about), the legs solved in closed form from where the feet
 are, the feet level; only the hips' height above the ankles follows the jump: the leg shortened
 as a knee bent by ``depth`` at the bottom of the crouch, stretched to standing at take-off (the
 extension fastest at take-off: a quarter cosine over ``push`` s), slightly bent in the air, then
@@ -33,6 +35,7 @@ from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading
 
+from .gait import com_velocity
 from .legs import REACH, SIDE_SIGN, centre_of_mass, segments
 from .stand import LEGS, MID_FOOT, balanced_pelvis, legs
 
@@ -40,6 +43,8 @@ LEADS = 0.02 * np.arange(1, 6)  # s: each tick keys the jump this far ahead
 LEAN = 0.5  # rad of trunk lean (spine_flex) per rad of the knees' bend
 AIR = 0.3  # rad: the knee's bend in flight
 ABSORB, RECOVER = 0.15, 0.75  # s from touch-down to the landing's deepest point, and back to standing
+BALANCE_AT = np.array([0.07, 0.0, 0.0])  # m in the foot's frame: the CoM is kept over this point, 2 cm
+# ahead of stand's middle of the sole (MID_FOOT): over the middle, most falls tipped back after landing
 
 
 def smooth(u):
@@ -99,7 +104,10 @@ class Jump(ElementaryMovement):
         L1, L2 = l1[:, None], l2[:, None]
         height = np.minimum(np.sqrt(L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * np.cos(bend)), REACH * (L1 + L2))
         x = forward_kinematics(ch, q).astype(float)
-        pelvis = balanced_pelvis(ch, x, qd, var, params["kp"], params["kd"])
+        # the balance damps the root's velocity, from the touch-down the CoM's: the trunk's lean and
+        # straightening in the landing move the root about the CoM (docs/motions.md, `jump`)
+        v = np.where((t >= down)[:, None], com_velocity(ch, q, qd)[:, :2], qd[:, :2])
+        pelvis = balanced_pelvis(ch, x, v, var, params["kp"], params["kd"], BALANCE_AT)
         com = centre_of_mass(ch, x, var)  # the feet in the air: their middle below the capture point
         h = np.maximum(com[:, 2] - x[:, ch.body_names.index("foot_l"), 2], 0.1)
         capture = com[:, :2] + qd[:, :2] * np.sqrt(h / 9.81)[:, None]

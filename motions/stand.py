@@ -67,15 +67,16 @@ class Stand(ElementaryMovement):
         return out
 
 
-def balanced_pelvis(ch, x, qd, var, kp, kd):
-    """Where the pelvis should be [n, 2] (world XY, m) for body poses x [n, nbody, 7] and root
-    velocities qd [n, :2] (m/s): moved so that the whole body's CoM goes to -(kp e + kd v) from
-    the middle of the feet, e its offset from there."""
+def balanced_pelvis(ch, x, v, var, kp, kd, ref=MID_FOOT):
+    """Where the pelvis should be [n, 2] (world XY, m) for body poses x [n, nbody, 7] and
+    velocities v [n, :2] (m/s; stand passes the root's, jump the CoM's): moved so that the whole
+    body's CoM goes to -(kp e + kd v) from the middle of the feet's points ref (m in the foot's
+    frame at body scale 1; the middle of the sole unless told), e its offset from there."""
     scale = ch.body_scale[var]
-    mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], MID_FOOT * scale[:, None])
+    mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], ref * scale[:, None])
                    for b in (ch.body_names.index("foot_l"), ch.body_names.index("foot_r"))], 0)
     e = centre_of_mass(ch, x, var)[:, :2] - mid[:, :2]
-    goal = -(np.asarray(kp)[:, None] * e + np.asarray(kd)[:, None] * qd[:, :2])
+    goal = -(np.asarray(kp)[:, None] * e + np.asarray(kd)[:, None] * v[:, :2])
     return x[:, ch.body_names.index("pelvis"), :2] + goal - e
 
 

@@ -177,7 +177,7 @@ ground_z = 0.0
 friction = 0.7
 stiffness = 90000.0
 damping = 150.0
-implicit_damping = true
+implicit_damping = false
 [[environment.box]]
 center = [5.0, 0.0, 0.5]
 size = [1.0, 1.0, 1.0]
@@ -252,7 +252,7 @@ def test_every_key_of_a_full_scene_parses_and_runs(tmp_path):
     assert (scene.dt, scene.duration, scene.fps, scene.tick) == (0.002, 0.3, 10.0, 0.01)
     assert np.allclose(scene.gravity, [0, 0, -9.0])
     c = scene.contact
-    assert (c.friction, c.stiffness, c.damping, c.implicit_damping) == (0.7, 90000.0, 150.0, True)
+    assert (c.friction, c.stiffness, c.damping, c.implicit_damping) == (0.7, 90000.0, 150.0, False)
     assert len(c.boxes) == 1 + 3 + 1
     # the ramp's top face rises from the ground at its start to length sin(angle) at its far end
     centre, half, quat = c.boxes[-1]

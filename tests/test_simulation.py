@@ -421,7 +421,7 @@ def test_contact_damping_is_implicit_on_a_light_body(write_mjcf, device):
     assert np.abs(sim.q - q1).max() < 1e-6 and np.abs(sim.qd).max() < 1e-4
     np.testing.assert_allclose(sim.q[0, 2], 0.05 - 9.81 / (4 * contact.stiffness), atol=1e-6)
     assert sim.support.sum() == 4
-    explicit = wa.Simulation(ch, 1, dt=1e-3, device=device, contact=wa.ContactParams(damping=2000.0))
+    explicit = wa.Simulation(ch, 1, dt=1e-3, device=device, contact=wa.ContactParams(damping=2000.0, implicit_damping=False))
     explicit.set_state(np.array([[0, 0, 0.08, np.cos(0.05), np.sin(0.05), 0, 0]]), np.array([[0, 0, -0.5, 0, 0, 0]]))
     explicit.step(1000)
     assert explicit.status[0] == 1  # failed: a runaway state

@@ -264,7 +264,7 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
     contact.friction = c.number(env, "friction", "environment", contact.friction, lo=0)
     contact.stiffness = c.number(env, "stiffness", "environment", contact.stiffness, lo=0, lo_open=True)
     contact.damping = c.number(env, "damping", "environment", contact.damping, lo=0)
-    contact.implicit_damping = c.flag(env, "implicit_damping", "environment", False)
+    contact.implicit_damping = c.flag(env, "implicit_damping", "environment", True)
     for j, box in enumerate(env.get("box", [])):
         key = f"environment.box[{j}]"
         box = c.table(box, key, {"center", "size", "yaw"})

@@ -54,9 +54,8 @@ class ContactParams:
     tangent_stiffness: float = 1.0e5  # N/m, stiction spring
     tangent_damping: float = 200.0  # N s/m
     # the normal damping made implicit in the step (kernels/dynamics.py, contact_damping): stable
-    # at any damping on light segments; off by default until the jump and sit_down are re-tuned
-    # for it (docs/motions.md, "The contact's damping made implicit")
-    implicit_damping: bool = False
+    # at any damping on light segments (docs/motions.md, "The contact's damping made implicit")
+    implicit_damping: bool = True
     ground: bool = True  # the plane z = ground_z
     ground_z: float = 0.0
     boxes: list = dataclasses.field(default_factory=list)  # (center xyz, half sizes xyz, quat wxyz or None)
