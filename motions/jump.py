@@ -2,7 +2,7 @@
 
 Crouch, hold, push off, fly, land, stand up. At every tick the legs are posed as in ``stand``
 (stand.py): the pelvis upright and placed so that the whole body's centre of mass goes over the
-feet (stand's law, kp and kd, about a point 2 cm ahead of the sole's middle, BALANCE_AT; its
+feet (stand's law, kp and kd, about a point 1.5 cm ahead of the sole's middle, BALANCE_AT; its
 damping on the root's velocity, and from the touch-down on the CoM's, which the trunk's lean and
 straightening in the landing do not move about), the legs solved in closed form from where the feet
 are, the feet level; only the hips' height above the ankles follows the jump: the leg shortened
@@ -43,8 +43,8 @@ LEADS = 0.02 * np.arange(1, 6)  # s: each tick keys the jump this far ahead
 LEAN = 0.5  # rad of trunk lean (spine_flex) per rad of the knees' bend
 AIR = 0.3  # rad: the knee's bend in flight
 ABSORB, RECOVER = 0.15, 0.75  # s from touch-down to the landing's deepest point, and back to standing
-BALANCE_AT = np.array([0.07, 0.0, 0.0])  # m in the foot's frame: the CoM is kept over this point, 2 cm
-# ahead of stand's middle of the sole (MID_FOOT): over the middle, most falls tipped back after landing
+BALANCE_AT = np.array([0.065, 0.0, 0.0])  # m in the foot's frame: the CoM is kept over this point,
+# 1.5 cm ahead of stand's middle of the sole (MID_FOOT): over the middle, most falls tipped back after landing
 
 
 def smooth(u):
