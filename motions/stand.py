@@ -69,9 +69,10 @@ class Stand(ElementaryMovement):
 
 def balanced_pelvis(ch, x, v, var, kp, kd, ref=MID_FOOT):
     """Where the pelvis should be [n, 2] (world XY, m) for body poses x [n, nbody, 7] and
-    velocities v [n, :2] (m/s; stand passes the root's, jump the CoM's): moved so that the whole
-    body's CoM goes to -(kp e + kd v) from the middle of the feet's points ref (m in the foot's
-    frame at body scale 1; the middle of the sole unless told), e its offset from there."""
+    velocities v [n, :2] (m/s; stand passes the root's, jump the CoM's once landed): moved so
+    that the whole body's CoM goes to -(kp e + kd v) from the middle of the feet's points ref (m
+    in the foot's frame at body scale 1; the middle of the sole unless told), e its offset from
+    there."""
     scale = ch.body_scale[var]
     mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], ref * scale[:, None])
                    for b in (ch.body_names.index("foot_l"), ch.body_names.index("foot_r"))], 0)
