@@ -48,9 +48,10 @@ add up: without it the clock slowed for a lag that no braking caused, trailed by
 12 to 25 s of walking, and the plan, held to the movement's time, then ran on ahead of the
 body (most falls of long walks came from there); it is followed slowly because one long step,
 as after a forward push, is not a lag (followed at once, fewer forward pushes were survived).
-The clock is never ahead of the movement's time and at most MAX_LAG behind it, and after the
-last step it catches up at twice the rate, so that the walk still ends standing at its nominal
-duration.
+The clock is at most MAX_LEAD ahead of the movement's time, so that a body pushed forward steps
+sooner (held to the movement's time, 75 % of 32 survived a forward push of 100 N, against 91 %;
+of 256 pushed walks, 35.9 against 41.0 %), and at most MAX_LAG behind it; after the last step it
+catches up at twice the rate, so that the walk still ends standing at its nominal duration.
 
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
@@ -82,7 +83,8 @@ PLANNED, CYCLE, TAIL = 10, 4, 4  # steps planned at most; the first of the two r
 SETTLE = 0.3  # s standing at the start before the weight shift
 END = 1.0  # s after the last step
 HEADING_MAX = 0.25  # rad
-CLOCK_TAU, MAX_LAG = 0.2, 0.6  # s: the walk's clock slows by lag / CLOCK_TAU, and trails by at most MAX_LAG
+CLOCK_TAU, MAX_LAG, MAX_LEAD = 0.2, 0.6, 0.15  # s: the walk's clock runs by 1 - lag / CLOCK_TAU, within
+# MAX_LAG behind the movement's time and MAX_LEAD ahead of it
 FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is followed this slowly
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
 
@@ -256,7 +258,7 @@ class Walk(ElementaryMovement):
         (s) by which the CoM's progress along the heading trails the plan's at the clock, less
         the stance foot's lead on the plan's footfall (x [n, nbody, 7]: world body poses; kept
         as "footing", m at scale 1, and followed in single support at 1 / FOOTING_TAU per s);
-        never ahead of t nor more than MAX_LAG behind it, and at twice the rate after the last
+        never more than MAX_LEAD ahead of t nor MAX_LAG behind it, and at twice the rate after the last
         step until it has caught up."""
         P = self.plans
         clock, ticked = state.kept("clock"), state.kept("ticked")
@@ -276,7 +278,7 @@ class Walk(ElementaryMovement):
         lag = (planned - walked + footing) * P.T[r] / P.half[r]  # s at scale 1
         done = plan_t >= P.t0[r] + P.N[r] * P.T[r]
         rate = np.where(done, 2.0, np.clip(1.0 - lag / CLOCK_TAU, 0.5, 1.5))
-        clock = np.clip(clock + (t - ticked) * rate, t - MAX_LAG, t)
+        clock = np.clip(clock + (t - ticked) * rate, t - MAX_LAG, t + MAX_LEAD)
         state.keep("clock", clock)
         state.keep("ticked", t)
         return clock

@@ -429,11 +429,11 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
     the time by which the CoM's progress trails the plan's at the clock, both taken from the
-    stance foot; at twice the rate after the plan's last step; never ahead of the movement's time
-    nor more than MAX_LAG behind it."""
+    stance foot; at twice the rate after the plan's last step; never more than MAX_LEAD ahead of
+    the movement's time nor MAX_LAG behind it."""
     from warpanim.dynamics import forward_kinematics
     from warpanim.motions.gait import DT
-    from warpanim.motions.walk import CLOCK_TAU, FOOTING_TAU, MAX_LAG
+    from warpanim.motions.walk import CLOCK_TAU, FOOTING_TAU, MAX_LAG, MAX_LEAD
     walk, n = lib["walk"], 7
     steps = np.full(n, 8)
     r = walk.plans.get(ch, np.full(n, 0.6), np.full(n, 0.55), steps)
@@ -441,7 +441,7 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     t_last, t = 2.0, 2.01  # s: the last tick, this one
     clock = np.array([1.7, 1.7, 1.7, 1.7, 1.35, 1.7, 1.7])  # s, in single support
     clock[3] = P.t0[r[3]] + 8 * 0.55 + 0.1  # past the plan's last step
-    clock[5] = t - 0.001  # just behind the movement's time
+    clock[5] = t + MAX_LEAD - 0.001  # just behind its lead's bound
     swing, _, _ = walk._swing(r, clock)
     assert list(swing) == [1, 1, 1, -1, 0, 0, 1]  # 0: the left foot swings (steps 0, 2), 1: the right one
     behind = np.array([0.05, -0.1, 1.0, 0.0, 0.0, -0.5, 0.1])  # s: the CoM behind the plan's, from the start
@@ -465,8 +465,8 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     # lag from the stance foot, behind + lead: 0.0502, -0.1, 1.0 (clipped), past the last step, 0, -0.5
     # (clipped), 0.05 s
     rate = np.array([1 - 0.0502 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5, 0.75])
-    expect = np.clip(clock + 0.01 * rate, t - MAX_LAG, t)
-    assert expect[4] == t - MAX_LAG and expect[5] == t  # the two bounds are what those rows test
+    expect = np.clip(clock + 0.01 * rate, t - MAX_LAG, t + MAX_LEAD)
+    assert expect[4] == t - MAX_LAG and expect[5] == t + MAX_LEAD  # the two bounds are what those rows test
     np.testing.assert_allclose(got, expect, atol=1e-6)
     np.testing.assert_allclose(state.kept("footing"), lead * P.half[r] / P.T[r], atol=1e-7)
     np.testing.assert_allclose(state.kept("clock"), got)
