@@ -64,6 +64,7 @@ def test_scene_runs_end_to_end(tmp_path):
     g = scene.groups[0]
     assert g.count == 4 and np.allclose(g.params["angle"], np.linspace(0.5, 2.0, 4))
     assert np.all(np.abs(g.offsets[:, :2]) <= 2) and len(scene.contact.boxes) == 1
+    assert scene.contact.implicit_damping  # the default, as ContactParams'
     res = wa.run(scene, device="cpu", progress=False)
     r = res.results[0]
     assert list(r.status) == [1, 1, 1, 1], res.summary()
