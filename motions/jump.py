@@ -106,7 +106,8 @@ class Jump(ElementaryMovement):
         x = forward_kinematics(ch, q).astype(float)
         # the balance damps the root's velocity, from the touch-down the CoM's: the trunk's lean and
         # straightening in the landing move the root about the CoM (docs/motions.md, `jump`)
-        v = np.where((t >= down)[:, None], com_velocity(ch, q, qd)[:, :2], qd[:, :2])
+        landed = t >= down
+        v = np.where(landed[:, None], com_velocity(ch, q, qd)[:, :2], qd[:, :2]) if landed.any() else qd[:, :2]
         pelvis = balanced_pelvis(ch, x, v, var, params["kp"], params["kd"], BALANCE_AT)
         com = centre_of_mass(ch, x, var)  # the feet in the air: their middle below the capture point
         h = np.maximum(com[:, 2] - x[:, ch.body_names.index("foot_l"), 2], 0.1)

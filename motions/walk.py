@@ -51,7 +51,7 @@ as after a forward push, is not a lag (followed at once, fewer forward pushes we
 The clock is at most MAX_LEAD ahead of the movement's time, so that a body pushed forward steps
 sooner (held to the movement's time, 75 % of 32 survived a forward push of 100 N, against 91 %;
 of 256 pushed walks, 35.9 against 41.0 %), and at most MAX_LAG behind it; after the last step it
-catches up at twice the rate, so that the walk still ends standing at its nominal duration.
+runs at twice the rate, so that the walk still ends standing at its nominal duration.
 
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
@@ -259,7 +259,7 @@ class Walk(ElementaryMovement):
         the stance foot's lead on the plan's footfall (x [n, nbody, 7]: world body poses; kept
         as "footing", m at scale 1, and followed in single support at 1 / FOOTING_TAU per s);
         never more than MAX_LEAD ahead of t nor MAX_LAG behind it, and at twice the rate after the last
-        step until it has caught up."""
+        step."""
         P = self.plans
         clock, ticked = state.kept("clock"), state.kept("ticked")
         plan_t, repeated = (a[:, 0] for a in self._plan_time((clock / np.sqrt(scale))[:, None], r, steps))

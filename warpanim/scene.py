@@ -259,12 +259,12 @@ def _load(path: pathlib.Path, instances, seed) -> Scene:
                   {"ground", "ground_z", "friction", "stiffness", "damping", "implicit_damping", "box", "steps",
                    "ramp"})
     contact = ContactParams()
-    contact.ground = c.flag(env, "ground", "environment", True)
+    contact.ground = c.flag(env, "ground", "environment", contact.ground)
     contact.ground_z = c.number(env, "ground_z", "environment", 0.0)
     contact.friction = c.number(env, "friction", "environment", contact.friction, lo=0)
     contact.stiffness = c.number(env, "stiffness", "environment", contact.stiffness, lo=0, lo_open=True)
     contact.damping = c.number(env, "damping", "environment", contact.damping, lo=0)
-    contact.implicit_damping = c.flag(env, "implicit_damping", "environment", True)
+    contact.implicit_damping = c.flag(env, "implicit_damping", "environment", contact.implicit_damping)
     for j, box in enumerate(env.get("box", [])):
         key = f"environment.box[{j}]"
         box = c.table(box, key, {"center", "size", "yaw"})
