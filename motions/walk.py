@@ -7,8 +7,9 @@ instance's scale, times stretched by sqrt(s); so the standing and shifting befor
 step and the end after the last take sqrt(s) times their nominal time (within 0.15 s for
 s in 0.85 ... 1.15). Plans are made many at once and cached per gait (stride / s and
 step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. Each gait planned costs about
-0.2 s of planning on one CPU core and keeps about 0.13 MB for as long as the library is loaded;
-a sweep over many thousand distinct gaits should round its strides and step times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
+0.25 s of planning on one CPU core and keeps about 0.35 MB (its rows and their stacked copy) for
+as long as the library is loaded; a sweep over many thousand distinct gaits should round its
+strides and step times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
 left and right) and repeats the plan's cycle, steps 4 and 5, where the pendulum's start has
 died out (the poses of steps 2-3 and 4-5 differ by at most 0.016 rad), before its last four
 steps.
@@ -20,15 +21,20 @@ corrects them from the state, in the spirit of SIMBICON:
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
   walk frame (m/s; the damping of ``stand``'s balance law);
-* lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing hip_abd turns
-  by ``kf`` rad per m/s of that velocity error, ramped in over the swing, so that the foot lands
-  farther out on the side the body drifts to; by ``recover`` rad per m/s more for the part of
-  the error beyond RECOVER_FROM, which a push brings (in unpushed walks 99 % of the swings' ticks
-  stay below 0.07 m/s, where a steeper slope throughout costs walks); and it turns back by
-  ``roll`` times the pelvis' roll (its left side up, rad), so that the swing leg keeps its
-  sideways direction in the world (SIMBICON controls the swing hip in the world frame);
-  otherwise a pelvis that rolls, as when a sideways push tilts the body over its stance foot,
-  turns the swing leg with it, and the foot lands in under the body instead of out beyond it;
+* lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing foot lands
+  ``kf`` s times that velocity error farther out on the side the body drifts to (m, ramped in
+  over the swing), and ``recover`` s more times the part of the error beyond RECOVER_FROM, which
+  a push brings (in unpushed walks 99 % of the swings' ticks stay below 0.07 m/s, where a
+  steeper slope throughout costs walks);
+* the swing leg in the world (SIMBICON controls the swing hip in the world frame): its angles
+  are solved (legs.py's closed-form IK) for its ankle where the plan puts it from the hip, so
+  moved, at the plan's height above the ground, for the pelvis' roll and half its pitch
+  (SWING_PITCH): otherwise a pelvis that rolls, as when a sideways push tilts the body over its
+  stance foot, turns the swing leg with it, and the foot lands in under the body instead of out
+  beyond it, or hangs short of the ground. (Against the swing hip's abduction turned by 0.3 and
+  0.6 rad s/m and back by the pelvis' roll, which it replaces: of 256 walks pushed by 100 N,
+  45.3 against 41.0 % upright; for the pelvis' whole tilt and yaw 47.3 %, but 4 of 256 walks
+  fall within 20 s against none; CPU; docs/motions.md, "The swing leg in the world".)
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
   (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps;
@@ -69,10 +75,10 @@ from warpanim.conditions import Elapsed, Support
 from warpanim.dynamics import forward_kinematics, set_down
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
-from warpanim.rotations import heading, qrot
+from warpanim.rotations import heading, qconj, qmul, qrot
 
 from .gait import DT, SHIFT, com_velocity, corrected, rates
-from .legs import SIDE_SIGN, centre_of_mass, segments
+from .legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
 
 ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
 LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot",
@@ -87,18 +93,21 @@ CLOCK_TAU, MAX_LAG, MAX_LEAD = 0.2, 0.6, 0.15  # s: the walk's clock runs by 1 -
 # MAX_LAG behind the movement's time and MAX_LEAD ahead of it
 FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is followed this slowly
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
+SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction (_place_swing) ramps in
+SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for (_place_swing)
 
 
 class GaitPlans:
     """Plans by key, stacked for gathering: poses Q [plans, G, len(DOFS)] (rad, on the grid DT),
     the CoM's sideways velocity vy [plans, G] (m/s) and forward progress from the start cx
-    [plans, G] (m), and per plan t0, T, Tss (s), N (steps), half (m, a step's length), foot0 (m,
-    the feet's middle ahead of the CoM at the start; step k's stance foot is k half steps beyond)
-    and len (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
+    [plans, G] (m), the ankles ankle [plans, G, 2 (left, right), 4] (m: X, Y, Z from the hip
+    joint, the pelvis upright facing +X, and the ankle's height above the ground), and per plan
+    t0, T, Tss (s), N (steps), half (m, a step's length), foot0 (m, the feet's middle ahead of
+    the CoM at the start; step k's stance foot is k half steps beyond) and len (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
     lengths / s, times / sqrt(s); at equal density the dynamics of a body scaled by s is that of
     the body at scale 1 on those scales), so their times and velocities are at scale 1."""
 
-    CHUNK = 64  # plans made at once (memory: about 8 MB per plan)
+    CHUNK = 64  # plans made at once (memory: about 9 MB per plan)
 
     def __init__(self):
         self.index, self.rows = {}, []
@@ -119,13 +128,14 @@ class GaitPlans:
                 plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
                 m, G = q.shape[:2]
                 vy = com_velocity(unit, q.reshape(m * G, -1), rates(q)[0].reshape(m * G, -1))[:, 1].reshape(m, G)
+                ankle = _ankles(unit, q.reshape(m * G, -1)).reshape(m, G, 2, 4)
                 for i, key in enumerate(missing[c:c + self.CHUNK]):
                     g = int(np.ceil(plan.end[i] / DT)) + 1
                     self.index[key] = len(self.rows)
                     self.rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32),
                                       (plan.com[i, :g, 0] - plan.com[i, 0, 0]).astype(np.float32), plan.t0,
                                       plan.T[i], plan.Tss[i], plan.N[i], key[2] / 2,
-                                      plan.feet[i, :2, 0].mean() - plan.com[i, 0, 0]))
+                                      plan.feet[i, :2, 0].mean() - plan.com[i, 0, 0], ankle[i, :g].astype(np.float32)))
             G = max(len(r[0]) for r in self.rows)
             pad = lambda a: np.concatenate([a, np.repeat(a[-1:], G - len(a), 0)])  # noqa: E731
             self.Q = np.stack([pad(r[0]) for r in self.rows])
@@ -134,6 +144,7 @@ class GaitPlans:
             self.t0, self.T, self.Tss, self.N, self.half, self.foot0 = (np.array([r[k] for r in self.rows])
                                                                         for k in range(3, 9))
             self.len = np.array([len(r[0]) for r in self.rows])
+            self.ankle = np.stack([pad(r[9]) for r in self.rows])
         return np.array([self.index[k] for k in keys], int)
 
 
@@ -154,12 +165,10 @@ class Walk(ElementaryMovement):
               Param("step", "float", (0.4, 0.8), 0.55, "s", "time of one step"),
               Param("kd", "float", (0.0, 1.0), 0.3, "s", "lateral balance: pelvis moved by -kd times the CoM's "
                     "sideways velocity off the plan"),
-              Param("kf", "float", (0.0, 1.0), 0.3, "rad s/m", "foot placement: swing hip abducted by kf times the "
+              Param("kf", "float", (0.0, 1.0), 0.39, "s", "foot placement: swing foot moved sideways by kf times the "
                     "CoM's sideways velocity off the plan"),
-              Param("recover", "float", (0.0, 2.0), 0.6, "rad s/m", "push recovery: swing hip abducted by recover "
+              Param("recover", "float", (0.0, 2.0), 0.78, "s", "push recovery: swing foot moved sideways by recover "
                     f"times the part of that velocity beyond {RECOVER_FROM:g} m/s, on top of kf"),
-              Param("roll", "float", (0.0, 1.0), 1.0, "", "swing hip abduction less roll times the pelvis' roll, so "
-                    "that the swing leg keeps its sideways direction in the world"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
                     "times half the difference of the hip flexions"))
     swing = ("left_foot", "right_foot")
@@ -228,11 +237,9 @@ class Walk(ElementaryMovement):
         vy = (com_velocity(chv, q, qd)[:, :2] * side).sum(1)
         drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
         shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
-        roll = np.arcsin(np.clip(qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))[:, 2], -1.0, 1.0))  # rad, left side up
-        # rad: the swing hip's abduction toward the drift, steeper beyond RECOVER_FROM, less the pelvis' roll
+        # m: the swing foot sideways (walk frame) toward the drift, steeper beyond RECOVER_FROM
         beyond = np.sign(drift) * np.maximum(np.abs(drift) - RECOVER_FROM, 0.0)
-        place = (np.asarray(params["kf"]) * drift + np.asarray(params["recover"]) * beyond) * u \
-            - np.asarray(params["roll"]) * roll
+        place = (np.asarray(params["kf"]) * drift + np.asarray(params["recover"]) * beyond) * u
         l1, l2, _ = segments(ch, var)
         col = {d: c for c, d in enumerate(DOFS)}
         for j, s in enumerate("lr"):
@@ -240,16 +247,53 @@ class Walk(ElementaryMovement):
             lean = np.where(stance, sign * shift / (l1 + l2), 0.0)[:, None]
             v[:, :, col[f"hip_abd_{s}"]] -= lean
             v[:, :, col[f"ankle_inv_{s}"]] -= lean
-            v[:, :, col[f"hip_abd_{s}"]] += np.where(swing == j, sign * place, 0.0)[:, None]
             foot = heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7])
             land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
             turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
             v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
+        self._place_swing(ch, q, x, var, r, g[:, 1:], swing, u, place, v)
         T = np.broadcast_to(LEADS, (n, len(LEADS)))
         out = {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
         arm = 0.5 * np.asarray(params["arms"])[:, None] * (v[:, :, col["hip_flex_r"]] - v[:, :, col["hip_flex_l"]])
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
+
+    def _place_swing(self, ch, q, x, var, r, g, swing, u, place, v):
+        """Corrects the swing leg's keyed angles v [n, K, len(DOFS)] (rad; at plan grid points g
+        [n, K] of plans r [n]) so that its ankle goes where the plan puts it from the hip, moved
+        ``place`` [n] m sideways in the walk frame, in the world: for the pelvis tilted as it is
+        (q [n, nq]; x [n, nbody, 7] its body poses; its roll, and SWING_PITCH of its pitch), not
+        upright as planned, and the ankle at the plan's height above the ground, wherever the
+        hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
+        lower than planned does not leave the foot short of the ground or push it in. The
+        correction (the closed-form IK of legs.py for the pelvis so tilted, less that for the
+        plan's upright pelvis) is ramped in over the first SWING_RAMP of the single support, u
+        [n] its share gone; the swing foot of each row is swing [n] (0 left, 1 right, -1 none).
+        The pelvis' yaw off the heading is left to the heading feedback (hip_rot)."""
+        l1, l2, _ = segments(ch, var)
+        l1, l2 = l1[:, None], l2[:, None]
+        scale = ch.body_scale[var][:, None, None]
+        # the pelvis' tilt, without its yaw: its roll, and SWING_PITCH of its pitch
+        roll = np.arcsin(np.clip(qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))[:, 2], -1.0, 1.0))  # left side up
+        pitch = -SWING_PITCH * np.arcsin(np.clip(qrot(q[:, 3:7], np.array([1.0, 0.0, 0.0]))[:, 2], -1.0, 1.0))
+        zero = np.zeros_like(roll)
+        tilt = qmul(np.stack([np.cos(pitch / 2), zero, np.sin(pitch / 2), zero], 1),
+                    np.stack([np.cos(roll / 2), np.sin(roll / 2), zero, zero], 1))
+        to_pelvis = np.repeat(qconj(tilt)[:, None], g.shape[1], 1)
+        ramp = np.minimum(u / SWING_RAMP, 1.0)[:, None]
+        col = {d: k for k, d in enumerate(DOFS)}
+        for j, s in enumerate("lr"):
+            rows = swing == j
+            if not rows.any():
+                continue
+            a = self.plans.ankle[r[rows, None], g[rows], j].astype(float) * scale[rows]  # [m, K, 4]
+            hip = x[rows, ch.body_names.index(f"thigh_{s}"), :3]
+            walk = np.stack([a[..., 0], a[..., 1] + place[rows, None], a[..., 3] - hip[:, 2:3]], -1)  # walk frame
+            d = qrot(to_pelvis[rows], walk)
+            new = leg_ik(d[..., 0], d[..., 1], d[..., 2], l1[rows], l2[rows], s)
+            planned = leg_ik(a[..., 0], a[..., 1], a[..., 2], l1[rows], l2[rows], s)
+            for name, after, before in zip(JOINTS, new, planned):
+                v[rows, :, col[f"{name}_{s}"]] += ramp[rows] * (after - before)
 
     def _clock(self, t, state, r, steps, com, x, goal, scale):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]
@@ -286,6 +330,15 @@ class Walk(ElementaryMovement):
     def lifted(self, t, state, params):
         swing = state.kept("swing")  # as keys found it this tick
         return np.stack([swing == 0, swing == 1], 1)
+
+
+def _ankles(ch, q):
+    """Ankles [n, 2 (left, right), 4] of poses q [n, nq] (the pelvis upright, facing +X): X, Y,
+    Z from the hip joint and the height above the ground (m)."""
+    x = forward_kinematics(ch, q)
+    ankle, hip = (np.stack([x[:, ch.body_names.index(f"{b}_{s}"), :3] for s in "lr"], 1).astype(float)
+                  for b in ("foot", "thigh"))
+    return np.concatenate([ankle - hip, ankle[..., 2:]], -1)
 
 
 def _wrap(a):

@@ -382,29 +382,61 @@ def _walk_started(walk, ch, params):
     return state, np.full(n, SETTLE + SHIFT + 0.251)
 
 
-def test_the_walks_swing_hip_keeps_its_sideways_direction_when_the_pelvis_rolls(lib, ch):
-    """Mid-swing of the first step (the left foot's), a pelvis rolled by 0.05 rad (left side up)
-    gets the left hip's abduction keyed ``roll`` times 0.05 rad lower than an upright one, at
-    every lead time, so that the swing leg keeps its direction in the world; the right (stance)
-    hip's abduction is the upright one's."""
-    walk, n, roll = lib["walk"], 3, np.array([0.0, 1.0, 0.5])
-    params = {p.name: np.full(n, p.default, float) for p in walk.params}
-    params["roll"] = roll
-    started, t = _walk_started(walk, ch, params)
-    q = np.repeat(ch.rest_pose(), n, 0)
-    q[1:, 3:7] = [np.cos(0.025), np.sin(0.025), 0.0, 0.0]
-    state = MovementState(ch, q, np.zeros((n, ch.nv)), None, t, memo=started.memo)
+def _keyed_swing_ankle(walk, ch, q, qd, params, started, t):
+    """The left (swing) ankle's position from the left hip joint [n, 3] (m, world) of poses q
+    [n, nq] moving at qd [n, nv] with the left leg at the walk's keys for its first lead time,
+    and the plan's own [n, 4] there (the ankle from the hip with the pelvis upright, and its
+    height above the ground)."""
+    from warpanim.dynamics import forward_kinematics
+    from warpanim.motions.gait import DT
+    from warpanim.motions.walk import LEADS
+    state = MovementState(ch, q, qd, None, t, memo=started.memo)
     keys = walk.keys(t, state, params)
-    np.testing.assert_array_equal(state.kept("swing"), [0, 0, 0])
-    left, right = keys["hip_abd_l"][1], keys["hip_abd_r"][1]  # [n, leads]
-    np.testing.assert_allclose(left[1:] - left[0], np.repeat(-0.05 * roll[1:, None], left.shape[1], 1), atol=1e-5)
-    np.testing.assert_allclose(right[1:] - right[0], 0.0, atol=1e-5)
+    np.testing.assert_array_equal(state.kept("swing"), 0)
+    posed = q.copy()
+    for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot", "ankle_flex", "ankle_inv"):
+        posed[:, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"{j}_l")]]] = keys[f"{j}_l"][1][:, 0]
+    x = forward_kinematics(ch, posed).astype(float)
+    r = started.kept("plan")
+    clock = state.kept("clock")  # the walk's own
+    g = np.round(walk._plan_time((clock + LEADS[0])[:, None], r, params["steps"].astype(int))[0][:, 0] / DT).astype(int)
+    return x[:, ch.body_names.index("foot_l"), :3] - x[:, ch.body_names.index("thigh_l"), :3], walk.plans.ankle[r, g, 0]
+
+
+def test_the_walks_swing_ankle_goes_where_the_plan_puts_it_in_the_world_for_a_tilted_pelvis(lib, ch):
+    """Mid-swing of the first step (the left foot's), the left leg's keys put the ankle where the
+    plan puts it from the hip, at the plan's height above the ground, in the world for a pelvis
+    upright or rolled by 0.1 rad, and turned by half the pelvis' pitch (SWING_PITCH) for one
+    pitched by 0.1 rad (each standing at the rest pose, its hips higher than the plan's; the CoM
+    on the plan's sideways velocity, so that foot placement adds nothing)."""
+    from warpanim.motions.gait import DT
+    walk, n = lib["walk"], 3
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    started, t = _walk_started(walk, ch, params)
+    q, qd, r = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), started.kept("plan")
+    q[1, 3:7] = [np.cos(0.05), np.sin(0.05), 0.0, 0.0]
+    q[2, 3:7] = [np.cos(0.05), 0.0, np.sin(0.05), 0.0]
+    ticked = MovementState(ch, q, qd, None, t, memo=started.memo)
+    walk.keys(t, ticked, params)  # for the clock (a pitched pelvis puts the CoM ahead, the clock with it)
+    plan_t = walk._plan_time(ticked.kept("clock")[:, None], r, params["steps"].astype(int))[0][:, 0]
+    qd[:, 1] = walk.plans.vy[r, np.round(plan_t / DT).astype(int)]
+    ankle, plan = _keyed_swing_ankle(walk, ch, q, qd, params, started, t)  # at the same time, the same clock
+    from warpanim.dynamics import forward_kinematics
+    hip_z = forward_kinematics(ch, q).astype(float)[:, ch.body_names.index("thigh_l"), 2]
+    from warpanim.motions.walk import SWING_PITCH
+    assert np.all(hip_z - plan[:, 3] > -plan[:, 2] + 0.01)  # the hips stand higher than the plan's
+    want = np.stack([plan[:, 0], plan[:, 1], plan[:, 3] - hip_z], 1)
+    a = SWING_PITCH * 0.1  # about +Y, the pitched row's turn left in the world
+    x, z = want[2, 0], want[2, 2]
+    want[2, 0], want[2, 2] = x * np.cos(a) + z * np.sin(a), -x * np.sin(a) + z * np.cos(a)
+    np.testing.assert_allclose(ankle, want, atol=2e-5)
 
 
 def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_recover_from(lib, ch):
     """Mid-swing of the first step, a CoM moving sideways by d m/s off the plan's velocity gets
-    the swing (left) hip's abduction keyed u (kf d + recover sign(d) max(|d| - RECOVER_FROM, 0))
-    rad above that of a body on the plan's velocity, u the share of the single support gone."""
+    the swing (left) ankle keyed u (kf d + recover sign(d) max(|d| - RECOVER_FROM, 0)) m farther
+    left (world, the walk facing +X) than that of a body on the plan's velocity, u the share of
+    the single support gone, and nowhere else."""
     from warpanim.motions.gait import DT
     from warpanim.motions.walk import RECOVER_FROM
     walk, d = lib["walk"], np.array([0.0, 0.05, 0.25, -0.4])
@@ -416,14 +448,13 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     swing, u, _ = walk._swing(r, plan_t)
     qd = np.zeros((n, ch.nv))
     qd[:, 1] = walk.plans.vy[r, np.round(plan_t / DT).astype(int)] + d  # the root's, so the CoM's too
-    state = MovementState(ch, q, qd, None, t, memo=started.memo)
-    left = walk.keys(t, state, params)["hip_abd_l"][1]  # [n, leads]
+    ankle, _ = _keyed_swing_ankle(walk, ch, q, qd, params, started, t)
     np.testing.assert_array_equal(swing, 0)
     assert 0.3 < u[0] < 0.7
-    assert (params["kf"][0], params["recover"][0], RECOVER_FROM) == (0.3, 0.6, 0.1)  # the defaults
-    # 0.3 x 0.05; 0.3 x 0.25 + 0.6 x 0.15; -(0.3 x 0.4 + 0.6 x 0.3), rad per unit of u
-    place = u[1:] * np.array([0.015, 0.165, -0.30])
-    np.testing.assert_allclose(left[1:] - left[0], np.repeat(place[:, None], left.shape[1], 1), atol=1e-5)
+    assert (params["kf"][0], params["recover"][0], RECOVER_FROM) == (0.39, 0.78, 0.1)  # the defaults
+    # 0.39 x 0.05; 0.39 x 0.25 + 0.78 x 0.15; -(0.39 x 0.4 + 0.78 x 0.3), m per unit of u
+    place = u[1:] * np.array([0.0195, 0.2145, -0.39])
+    np.testing.assert_allclose(ankle[1:] - ankle[0], np.stack([0 * place, place, 0 * place], 1), atol=2e-5)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
