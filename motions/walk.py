@@ -251,18 +251,19 @@ class Walk(ElementaryMovement):
             land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
             turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
             v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
-        self._place_swing(ch, q, x, var, r, g[:, 1:], swing, u, place, v)
+        self._place_swing(ch, q, x, l1, l2, scale, r, g[:, 1:], swing, u, place, v)
         T = np.broadcast_to(LEADS, (n, len(LEADS)))
         out = {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
         arm = 0.5 * np.asarray(params["arms"])[:, None] * (v[:, :, col["hip_flex_r"]] - v[:, :, col["hip_flex_l"]])
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
 
-    def _place_swing(self, ch, q, x, var, r, g, swing, u, place, v):
+    def _place_swing(self, ch, q, x, l1, l2, scale, r, g, swing, u, place, v):
         """Corrects the swing leg's keyed angles v [n, K, len(DOFS)] (rad; at plan grid points g
         [n, K] of plans r [n]) so that its ankle goes where the plan puts it from the hip, moved
         ``place`` [n] m sideways in the walk frame, in the world: for the pelvis tilted as it is
-        (q [n, nq]; x [n, nbody, 7] its body poses; its roll, and SWING_PITCH of its pitch), not
+        (q [n, nq]; x [n, nbody, 7] its body poses; l1, l2 [n] the legs' segments (m), scale [n]
+        the body scale; its roll, and SWING_PITCH of its pitch), not
         upright as planned, and the ankle at the plan's height above the ground, wherever the
         hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
         lower than planned does not leave the foot short of the ground or push it in. The
@@ -270,16 +271,14 @@ class Walk(ElementaryMovement):
         plan's upright pelvis) is ramped in over the first SWING_RAMP of the single support, u
         [n] its share gone; the swing foot of each row is swing [n] (0 left, 1 right, -1 none).
         The pelvis' yaw off the heading is left to the heading feedback (hip_rot)."""
-        l1, l2, _ = segments(ch, var)
-        l1, l2 = l1[:, None], l2[:, None]
-        scale = ch.body_scale[var][:, None, None]
+        l1, l2, scale = l1[:, None], l2[:, None], scale[:, None, None]
         # the pelvis' tilt, without its yaw: its roll, and SWING_PITCH of its pitch
         roll = np.arcsin(np.clip(qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))[:, 2], -1.0, 1.0))  # left side up
         pitch = -SWING_PITCH * np.arcsin(np.clip(qrot(q[:, 3:7], np.array([1.0, 0.0, 0.0]))[:, 2], -1.0, 1.0))
         zero = np.zeros_like(roll)
         tilt = qmul(np.stack([np.cos(pitch / 2), zero, np.sin(pitch / 2), zero], 1),
                     np.stack([np.cos(roll / 2), np.sin(roll / 2), zero, zero], 1))
-        to_pelvis = np.repeat(qconj(tilt)[:, None], g.shape[1], 1)
+        to_pelvis = qconj(tilt)[:, None]  # [n, 1, 4], against [n, K, 3]
         ramp = np.minimum(u / SWING_RAMP, 1.0)[:, None]
         col = {d: k for k, d in enumerate(DOFS)}
         for j, s in enumerate("lr"):
