@@ -35,6 +35,14 @@ corrects them from the state, in the spirit of SIMBICON:
   0.6 rad s/m and back by the pelvis' roll, which it replaces: of 256 walks pushed by 100 N,
   45.3 against 41.0 % upright; for the pelvis' whole tilt and yaw 47.3 %, but 4 of 256 walks
   fall within 20 s against none; CPU; docs/motions.md, "The swing leg in the world".)
+* the swing's correction held: once its swing ends, a leg keeps the correction it had,
+  decaying with a time constant of SWING_HOLD (0.08 s). Before, the correction ended with the
+  swing and the keys jumped back at the touch-down; a foot placed wide then yanked the pelvis
+  over it and dropped it on the swing side (traced: the new stance hip adducting by 1 rad in 0.3
+  s). And the placement moves the swing foot at most CROSS_MAX (0.08 m times the body scale)
+  toward the stance side: beyond that, a crossover sends the hip's adduction to its limit and
+  the foot hangs off the ground. (Of 256 walks pushed with 100 N, 59.8 against 45.3 % upright;
+  docs/motions.md, "The swing's correction held".)
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
   (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps;
@@ -95,6 +103,8 @@ FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is follow
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
 SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction (_place_swing) ramps in
 SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for (_place_swing)
+SWING_HOLD = 0.08  # s: once its swing ends, a leg's correction decays with this time constant
+CROSS_MAX = 0.08  # m at body scale 1: the farthest foot placement moves a swing foot toward the stance side
 
 
 class GaitPlans:
@@ -222,9 +232,11 @@ class Walk(ElementaryMovement):
             state.keep("clock", np.zeros(n))
             state.keep("ticked", np.zeros(n))
             state.keep("footing", np.zeros(n))
+            state.keep("held", np.zeros((n, 2, len(LEADS), len(JOINTS))))
         r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
         scale = ch.body_scale[var]
         ts = np.sqrt(scale)  # the plan's time scale
+        since = t - state.kept("ticked")  # s since the last tick
         clock = self._clock(t, state, r, steps, com, x, goal, scale)
         plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
@@ -240,6 +252,8 @@ class Walk(ElementaryMovement):
         # m: the swing foot sideways (walk frame) toward the drift, steeper beyond RECOVER_FROM
         beyond = np.sign(drift) * np.maximum(np.abs(drift) - RECOVER_FROM, 0.0)
         place = (np.asarray(params["kf"]) * drift + np.asarray(params["recover"]) * beyond) * u
+        outward = np.where(swing == 0, 1.0, -1.0)  # the swing foot's outward side, along `side`
+        place = outward * np.maximum(outward * place, -CROSS_MAX * scale * u)
         l1, l2, _ = segments(ch, var)
         col = {d: c for c, d in enumerate(DOFS)}
         for j, s in enumerate("lr"):
@@ -251,16 +265,25 @@ class Walk(ElementaryMovement):
             land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
             turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
             v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
-        self._place_swing(ch, q, x, l1, l2, scale, r, g[:, 1:], swing, u, place, v)
+        # the swing leg's correction, and after its swing the correction it had, decaying
+        held = np.where(swing[:, None, None, None] == np.arange(2)[None, :, None, None],
+                        self._place_swing(ch, q, x, l1, l2, scale, r, g[:, 1:], swing, u, place),
+                        state.kept("held") * np.exp(-since / SWING_HOLD)[:, None, None, None])
+        held[~walking] = 0.0
+        state.keep("held", held)
+        for j, s in enumerate("lr"):
+            for c, name in enumerate(JOINTS):
+                v[:, :, col[f"{name}_{s}"]] += held[:, j, :, c]
         T = np.broadcast_to(LEADS, (n, len(LEADS)))
         out = {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
         arm = 0.5 * np.asarray(params["arms"])[:, None] * (v[:, :, col["hip_flex_r"]] - v[:, :, col["hip_flex_l"]])
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
 
-    def _place_swing(self, ch, q, x, l1, l2, scale, r, g, swing, u, place, v):
-        """Corrects the swing leg's keyed angles v [n, K, len(DOFS)] (rad; at plan grid points g
-        [n, K] of plans r [n]) so that its ankle goes where the plan puts it from the hip, moved
+    def _place_swing(self, ch, q, x, l1, l2, scale, r, g, swing, u, place):
+        """The correction [n, 2 (left, right), K, len(JOINTS)] (rad) of the swing leg's keyed
+        angles (at plan grid points g [n, K] of plans r [n]; zero for the other leg, and for
+        both where none swings) that sends its ankle where the plan puts it from the hip, moved
         ``place`` [n] m sideways in the walk frame, in the world: for the pelvis tilted as it is
         (q [n, nq]; x [n, nbody, 7] its body poses; l1, l2 [n] the legs' segments (m), scale [n]
         the body scale; its roll, and SWING_PITCH of its pitch), not
@@ -280,7 +303,7 @@ class Walk(ElementaryMovement):
                     np.stack([np.cos(roll / 2), np.sin(roll / 2), zero, zero], 1))
         to_pelvis = qconj(tilt)[:, None]  # [n, 1, 4], against [n, K, 3]
         ramp = np.minimum(u / SWING_RAMP, 1.0)[:, None]
-        col = {d: k for k, d in enumerate(DOFS)}
+        corr = np.zeros((len(q), 2) + g.shape[1:] + (len(JOINTS),))
         for j, s in enumerate("lr"):
             rows = swing == j
             if not rows.any():
@@ -291,8 +314,8 @@ class Walk(ElementaryMovement):
             d = qrot(to_pelvis[rows], walk)
             new = leg_ik(d[..., 0], d[..., 1], d[..., 2], l1[rows], l2[rows], s)
             planned = leg_ik(a[..., 0], a[..., 1], a[..., 2], l1[rows], l2[rows], s)
-            for name, after, before in zip(JOINTS, new, planned):
-                v[rows, :, col[f"{name}_{s}"]] += ramp[rows] * (after - before)
+            corr[rows, j] = np.stack(new, -1) - np.stack(planned, -1)
+        return corr * ramp[:, None, :, None]
 
     def _clock(self, t, state, r, steps, com, x, goal, scale):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]

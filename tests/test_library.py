@@ -436,9 +436,10 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     """Mid-swing of the first step, a CoM moving sideways by d m/s off the plan's velocity gets
     the swing (left) ankle keyed u (kf d + recover sign(d) max(|d| - RECOVER_FROM, 0)) m farther
     left (world, the walk facing +X) than that of a body on the plan's velocity, u the share of
-    the single support gone, and nowhere else."""
+    the single support gone, and nowhere else; toward the stance foot (right) at most u
+    CROSS_MAX m."""
     from warpanim.motions.gait import DT
-    from warpanim.motions.walk import RECOVER_FROM
+    from warpanim.motions.walk import CROSS_MAX, RECOVER_FROM
     walk, d = lib["walk"], np.array([0.0, 0.05, 0.25, -0.4])
     n = len(d)
     params = {p.name: np.full(n, p.default, float) for p in walk.params}
@@ -451,10 +452,34 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     ankle, _ = _keyed_swing_ankle(walk, ch, q, qd, params, started, t)
     np.testing.assert_array_equal(swing, 0)
     assert 0.3 < u[0] < 0.7
-    assert (params["kf"][0], params["recover"][0], RECOVER_FROM) == (0.39, 0.78, 0.1)  # the defaults
-    # 0.39 x 0.05; 0.39 x 0.25 + 0.78 x 0.15; -(0.39 x 0.4 + 0.78 x 0.3), m per unit of u
-    place = u[1:] * np.array([0.0195, 0.2145, -0.39])
+    assert (params["kf"][0], params["recover"][0], RECOVER_FROM, CROSS_MAX) == (0.39, 0.78, 0.1, 0.08)  # the defaults
+    # 0.39 x 0.05; 0.39 x 0.25 + 0.78 x 0.15; -(0.39 x 0.4 + 0.78 x 0.3) = -0.39, held to -0.08; m per unit of u
+    place = u[1:] * np.array([0.0195, 0.2145, -0.08])
     np.testing.assert_allclose(ankle[1:] - ankle[0], np.stack([0 * place, place, 0 * place], 1), atol=2e-5)
+
+
+def test_a_swing_legs_correction_decays_after_its_swing_instead_of_vanishing(lib, ch):
+    """Late in the first step's swing, a CoM moving sideways 0.25 m/s off the plan's velocity
+    gets the swing (left) leg's keys corrected; 50 ms later, in the double support, with both
+    bodies alike again, its keys still differ by that correction times exp(-0.05 / SWING_HOLD)
+    (before, the correction ended with the swing, and the keys jumped back at the touch-down)."""
+    from warpanim.motions.legs import JOINTS
+    from warpanim.motions.walk import SWING_HOLD
+    walk, n = lib["walk"], 2
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    started, t = _walk_started(walk, ch, params)
+    q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+    walk.keys(t, MovementState(ch, q, qd, None, t, memo=started.memo), params)  # mid-swing, clock t
+    qd[1, 1] = 0.25
+    diff = []
+    for t, swing in ((1.6, 0), (1.65, -1)):  # the body at rest, the clock trails: 1.376 and 1.401 s
+        state = MovementState(ch, q, qd, None, np.full(n, t), memo=started.memo)
+        keys = walk.keys(np.full(n, t), state, params)
+        np.testing.assert_array_equal(state.kept("swing"), swing)
+        diff.append(np.array([keys[f"{j}_l"][1][1] - keys[f"{j}_l"][1][0] for j in JOINTS]))
+        qd[1, 1] = 0.0
+    assert np.abs(diff[0][1]).min() > 0.02  # hip_abd: the foot placed farther left
+    np.testing.assert_allclose(diff[1], diff[0] * np.exp(-0.05 / SWING_HOLD), rtol=1e-9, atol=1e-12)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
