@@ -17,7 +17,7 @@
 * push: during a walk of 12 steps, in its third gait cycle (steps 4 and 5), a 0.2 s push at
   the torso's CoM, 8 directions x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a
   push, the baseline): the share upright 3 s after the push starts, and per direction the
-  largest force whose pushes all instances survive.
+  largest force whose pushes all instances survive, and the largest that at least half survive.
 * compliance: over every step of every instance of the stance and walk runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
@@ -50,7 +50,7 @@ from report import report  # noqa: E402
 UPRIGHT_Z = 0.75  # m, pelvis height of an upright humanoid at body scale 1 (standing: 0.93 m), times its scale
 DIRECTIONS = 8
 PHASES = 4
-FORCES = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
+FORCES = (0.0, 25.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
@@ -219,9 +219,11 @@ def main(argv=None):
                   + " | all |", "|---" * (DIRECTIONS + 2) + "|"]
         for f, s in shares.items():
             lines.append(f"| {f:g} | " + " | ".join(f"{100 * r.mean():.0f} %" for r in s) + f" | {100 * s.mean():.1f} % |")
-        most = [max([f for f in FORCES if shares[f][i].min() == 1.0] or [float("nan")]) for i in range(DIRECTIONS)]
-        lines += ["", "Largest force (x 0.2 s) that every instance survives, per direction (nan: not even 0 N): "
-                  + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg {m:g} N" for i, m in enumerate(most))]
+        for label, ok in (("every instance survives", lambda s: s.min() == 1.0),
+                          ("at least half survive", lambda s: s.mean() >= 0.5)):
+            most = [max([f for f in FORCES if ok(shares[f][i])] or [float("nan")]) for i in range(DIRECTIONS)]
+            lines += ["", f"Largest force (x 0.2 s) that {label}, per direction (nan: not even 0 N): "
+                      + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg {m:g} N" for i, m in enumerate(most))]
         plots["push"] = shares[350.0]
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "

@@ -35,14 +35,16 @@ corrects them from the state, in the spirit of SIMBICON:
   0.6 rad s/m and back by the pelvis' roll, which it replaces: of 256 walks pushed by 100 N,
   45.3 against 41.0 % upright; for the pelvis' whole tilt and yaw 47.3 %, but 4 of 256 walks
   fall within 20 s against none; CPU; docs/motions.md, "The swing leg in the world".)
-* the swing's correction held: once its swing ends, a leg keeps the correction it had,
-  decaying with a time constant of SWING_HOLD (0.08 s). Before, the correction ended with the
-  swing and the keys jumped back at the touch-down; a foot placed wide then yanked the pelvis
-  over it and dropped it on the swing side (traced: the new stance hip adducting by 1 rad in 0.3
-  s). And the placement moves the swing foot at most CROSS_MAX (0.08 m times the body scale)
-  toward the stance side: beyond that, a crossover sends the hip's adduction to its limit and
-  the foot hangs off the ground. (Of 256 walks pushed with 100 N, 59.8 against 45.3 % upright;
-  docs/motions.md, "The swing's correction held".)
+* the swing's sideways correction held: once its swing ends, a leg keeps the correction of its
+  hip_abd and ankle_inv (HELD), decaying with a time constant of SWING_HOLD (0.08 s). Before,
+  the correction ended with the swing and the keys jumped back at the touch-down; a foot placed
+  wide then yanked the pelvis over it and dropped it on the swing side (traced: the new stance
+  hip adducting by 1 rad in 0.3 s). Its other joints' correction is not held: held, it
+  shortened the steps, and slow gaits fell short of their distance. And the placement moves
+  the swing foot at most CROSS_MAX (0.08 m times the body scale) toward the stance side: beyond
+  that, a crossover sends the hip's adduction to its limit and the foot hangs off the ground.
+  (Of 256 walks pushed with 100 N, 53.9 against 45.3 % upright; docs/motions.md, "The swing's
+  correction held".)
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot
   (each within HEADING_MAX rad), so that the heading's drift does not add up over the steps;
@@ -105,6 +107,7 @@ SWING_RAMP = 0.3  # share of the single support over which the swing leg's corre
 SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for (_place_swing)
 SWING_HOLD = 0.08  # s: once its swing ends, a leg's correction decays with this time constant
 CROSS_MAX = 0.08  # m at body scale 1: the farthest foot placement moves a swing foot toward the stance side
+HELD = np.array([j in ("hip_abd", "ankle_inv") for j in JOINTS], float)  # the joints whose correction is held
 
 
 class GaitPlans:
@@ -265,12 +268,12 @@ class Walk(ElementaryMovement):
             land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
             turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
             v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
-        # the swing leg's correction, and after its swing the correction it had, decaying
+        # the swing leg's correction; after its swing, that of its sideways joints, decaying
         held = np.where(swing[:, None, None, None] == np.arange(2)[None, :, None, None],
                         self._place_swing(ch, q, x, l1, l2, scale, r, g[:, 1:], swing, u, place),
                         state.kept("held") * np.exp(-since / SWING_HOLD)[:, None, None, None])
         held[~walking] = 0.0
-        state.keep("held", held)
+        state.keep("held", held * HELD)
         for j, s in enumerate("lr"):
             for c, name in enumerate(JOINTS):
                 v[:, :, col[f"{name}_{s}"]] += held[:, j, :, c]

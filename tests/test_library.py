@@ -458,11 +458,12 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     np.testing.assert_allclose(ankle[1:] - ankle[0], np.stack([0 * place, place, 0 * place], 1), atol=2e-5)
 
 
-def test_a_swing_legs_correction_decays_after_its_swing_instead_of_vanishing(lib, ch):
+def test_a_swing_legs_sideways_correction_decays_after_its_swing_instead_of_vanishing(lib, ch):
     """Late in the first step's swing, a CoM moving sideways 0.25 m/s off the plan's velocity
     gets the swing (left) leg's keys corrected; 50 ms later, in the double support, with both
-    bodies alike again, its keys still differ by that correction times exp(-0.05 / SWING_HOLD)
-    (before, the correction ended with the swing, and the keys jumped back at the touch-down)."""
+    bodies alike again, its hip_abd and ankle_inv keys still differ by that correction times
+    exp(-0.05 / SWING_HOLD), and its other joints' not at all (before, the correction ended with
+    the swing, and the keys jumped back at the touch-down)."""
     from warpanim.motions.legs import JOINTS
     from warpanim.motions.walk import SWING_HOLD
     walk, n = lib["walk"], 2
@@ -479,7 +480,8 @@ def test_a_swing_legs_correction_decays_after_its_swing_instead_of_vanishing(lib
         diff.append(np.array([keys[f"{j}_l"][1][1] - keys[f"{j}_l"][1][0] for j in JOINTS]))
         qd[1, 1] = 0.0
     assert np.abs(diff[0][1]).min() > 0.02  # hip_abd: the foot placed farther left
-    np.testing.assert_allclose(diff[1], diff[0] * np.exp(-0.05 / SWING_HOLD), rtol=1e-9, atol=1e-12)
+    held = np.isin(JOINTS, ("hip_abd", "ankle_inv"))[:, None]
+    np.testing.assert_allclose(diff[1], np.where(held, diff[0] * np.exp(-0.05 / SWING_HOLD), 0.0), rtol=1e-9, atol=1e-12)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
