@@ -105,7 +105,7 @@ FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is follow
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
 SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction (_place_swing) ramps in
 SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for (_place_swing)
-SWING_HOLD = 0.08  # s: once its swing ends, a leg's correction decays with this time constant
+SWING_HOLD = 0.08  # s: once its swing ends, the correction of a leg's HELD joints decays with this time constant
 CROSS_MAX = 0.08  # m at body scale 1: the farthest foot placement moves a swing foot toward the stance side
 HELD = np.array([j in ("hip_abd", "ankle_inv") for j in JOINTS], float)  # the joints whose correction is held
 
