@@ -17,7 +17,8 @@
 * push: during a walk of 12 steps, in its third gait cycle (steps 4 and 5), a 0.2 s push at
   the torso's CoM, 8 directions x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a
   push, the baseline): the share upright 3 s after the push starts, and per direction the
-  largest force whose pushes all instances survive, and the largest that at least half survive.
+  largest force whose pushes all instances survive, and the largest that at least half survive;
+  the share upright by body scale too (thirds of 0.85 ... 1.15: a push moves a light body more).
 * compliance: over every step of every instance of the stance and walk runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
@@ -52,6 +53,7 @@ DIRECTIONS = 8
 PHASES = 4
 FORCES = (0.0, 25.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
+SCALE_BINS = (0.85, 0.95, 1.05, 1.15 + 1e-9)  # body scales of the push survival by scale (mass 43 to 106 kg)
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
 CONTACT = wa.ContactParams()  # the scene's contact (main: --explicit-contact)
@@ -150,7 +152,8 @@ def walk(n, dev, distance, comp=None, keys_only=False):
 
 def push(n_phase, dev, force):
     """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
-    (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5)."""
+    (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5); and the share
+    upright [len(SCALE_BINS) - 1] by body scale."""
     n = DIRECTIONS * PHASES * n_phase
     sim, sched, (_, step, scale) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
@@ -161,7 +164,8 @@ def push(n_phase, dev, force):
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     sched.run(duration=float(start.max() + AFTER_S))
     ok = upright(sim)
-    return np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)])
+    by_scale = [ok[(scale >= lo) & (scale < hi)].mean() for lo, hi in zip(SCALE_BINS, SCALE_BINS[1:])]
+    return np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)]), by_scale
 
 
 def main(argv=None):
@@ -212,7 +216,8 @@ def main(argv=None):
         lines += ["", "Arrived by speed, made similar to body scale 1 (stride / 2 / step / sqrt(scale)): " + walk_by + "."]
     if "push" in only:
         per = max(1, n // (DIRECTIONS * PHASES))
-        shares = {f: push(per, dev, f) for f in FORCES}
+        runs = {f: push(per, dev, f) for f in FORCES}
+        shares = {f: r[0] for f, r in runs.items()}
         lines += ["", f"Pushes of 0.2 s at the torso during the walk ({DIRECTIONS} directions x {PHASES} phases x {per} "
                   "variants each); share upright 3 s after the push began:", "",
                   "| force (N) | " + " | ".join(f"{int(round(360 * i / DIRECTIONS))} deg" for i in range(DIRECTIONS))
@@ -222,8 +227,15 @@ def main(argv=None):
         for label, ok in (("every instance survives", lambda s: s.min() == 1.0),
                           ("at least half survive", lambda s: s.mean() >= 0.5)):
             most = [max([f for f in FORCES if ok(shares[f][i])] or [float("nan")]) for i in range(DIRECTIONS)]
-            lines += ["", f"Largest force (x 0.2 s) that {label}, per direction (nan: not even 0 N): "
-                      + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg {m:g} N" for i, m in enumerate(most))]
+            lines += ["", f"Largest force x {PUSH_S:g} s (its impulse) that {label}, per direction: "
+                      + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + ("none (not even 0 N)" if np.isnan(m) else
+                                  f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
+        bins = list(zip(SCALE_BINS, SCALE_BINS[1:]))
+        lines += ["", "By body scale (a push moves a light body more: the mass is 70 kg x scale^3, so 350 N x 0.2 s, "
+                  "70 N s, is 1.6 m/s of the centre of mass' velocity at scale 0.85, 1.0 m/s at 1 and 0.66 m/s at 1.15):",
+                  "", "| force (N) | " + " | ".join(f"scale {lo:.2f} to {min(hi, 1.15):.2f}" for lo, hi in bins) + " |",
+                  "|---" * (len(bins) + 1) + "|"]
+        lines += [f"| {f:g} | " + " | ".join(f"{100 * b:.1f} %" for b in r[1]) + " |" for f, r in runs.items()]
         plots["push"] = shares[350.0]
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "
