@@ -53,7 +53,7 @@ DIRECTIONS = 8
 PHASES = 4
 FORCES = (0.0, 25.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 PUSH_S, AFTER_S = 0.2, 3.0
-SCALE_BINS = (0.85, 0.95, 1.05, 1.15 + 1e-9)  # body scales of the push survival by scale (mass 43 to 106 kg)
+SCALE_BINS = (0.85, 0.95, 1.05, 1.15)  # body scales of the push survival by scale (the walks' range in thirds)
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
 CONTACT = wa.ContactParams()  # the scene's contact (main: --explicit-contact)
@@ -164,7 +164,8 @@ def push(n_phase, dev, force):
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     sched.run(duration=float(start.max() + AFTER_S))
     ok = upright(sim)
-    by_scale = [ok[(scale >= lo) & (scale < hi)].mean() for lo, hi in zip(SCALE_BINS, SCALE_BINS[1:])]
+    third = np.digitize(scale, SCALE_BINS[1:-1])
+    by_scale = [ok[third == k].mean() for k in range(len(SCALE_BINS) - 1)]
     return np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)]), by_scale
 
 
@@ -230,10 +231,11 @@ def main(argv=None):
             lines += ["", f"Largest force x {PUSH_S:g} s (its impulse) that {label}, per direction: "
                       + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + ("none (not even 0 N)" if np.isnan(m) else
                                   f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
-        bins = list(zip(SCALE_BINS, SCALE_BINS[1:]))
-        lines += ["", "By body scale (a push moves a light body more: the mass is 70 kg x scale^3, so 350 N x 0.2 s, "
-                  "70 N s, is 1.6 m/s of the centre of mass' velocity at scale 0.85, 1.0 m/s at 1 and 0.66 m/s at 1.15):",
-                  "", "| force (N) | " + " | ".join(f"scale {lo:.2f} to {min(hi, 1.15):.2f}" for lo, hi in bins) + " |",
+        bins, mass, ref = list(zip(SCALE_BINS, SCALE_BINS[1:])), float(ch.body_mass.sum()), 350.0
+        dv = ", ".join(f"{ref * PUSH_S / (mass * s**3):.2g} m/s at scale {s:g}" for s in (SCALE_BINS[0], 1.0, SCALE_BINS[-1]))
+        lines += ["", f"By body scale (a push moves a light body more: the mass is {mass:g} kg x scale^3, so {ref:g} N x "
+                  f"{PUSH_S:g} s, {ref * PUSH_S:g} N s, changes the centre of mass' velocity by {dv}):",
+                  "", "| force (N) | " + " | ".join(f"scale {lo:g} to {hi:g}" for lo, hi in bins) + " |",
                   "|---" * (len(bins) + 1) + "|"]
         lines += [f"| {f:g} | " + " | ".join(f"{100 * b:.1f} %" for b in r[1]) + " |" for f, r in runs.items()]
         plots["push"] = shares[350.0]
