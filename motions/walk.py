@@ -21,6 +21,13 @@ corrects them from the state, in the spirit of SIMBICON:
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
   walk frame (m/s; the damping of ``stand``'s balance law);
+* the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
+  times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
+  a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
+  allowed to roll on) makes the ground push the CoM back, where holding it level turns it
+  against the fall and the ground pushes the CoM out (SIMBICON's stance hip, which levels the
+  torso in the world, lost pushes at every gain tried; docs/motions.md, "The stance hip gives
+  way");
 * lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing foot lands
   ``kf`` s times that velocity error farther out on the side the body drifts to (m, ramped in
   over the swing), and ``recover`` s more times the part of the error beyond RECOVER_FROM, which
@@ -182,6 +189,8 @@ class Walk(ElementaryMovement):
                     "CoM's sideways velocity off the plan"),
               Param("recover", "float", (0.0, 2.0), 0.78, "s", "push recovery: swing foot moved sideways by recover "
                     f"times the part of that velocity beyond {RECOVER_FROM:g} m/s, on top of kf"),
+              Param("sway", "float", (0.0, 1.0), 0.3, "", "stance hip: gives way to sway times the pelvis' roll "
+                    "in single support (0: holds its keyed abduction against the roll)"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
                     "times half the difference of the hip flexions"))
     swing = ("left_foot", "right_foot")
@@ -259,10 +268,12 @@ class Walk(ElementaryMovement):
         place = outward * np.maximum(outward * place, -CROSS_MAX * scale * u)
         l1, l2, _ = segments(ch, var)
         col = {d: c for c, d in enumerate(DOFS)}
+        roll, rate = _roll(q, qd)
+        give = np.asarray(params["sway"])[:, None] * (roll[:, None] + rate[:, None] * LEADS)  # at each key's time
         for j, s in enumerate("lr"):
             sign, stance = SIDE_SIGN[s], walking & (swing != j)  # both legs in double support
             lean = np.where(stance, sign * shift / (l1 + l2), 0.0)[:, None]
-            v[:, :, col[f"hip_abd_{s}"]] -= lean
+            v[:, :, col[f"hip_abd_{s}"]] -= lean + np.where((swing == 1 - j)[:, None], sign * give, 0.0)
             v[:, :, col[f"ankle_inv_{s}"]] -= lean
             foot = heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7])
             land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
@@ -270,7 +281,7 @@ class Walk(ElementaryMovement):
             v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
         # the swing leg's correction; after its swing, that of its sideways joints, decaying
         held = np.where(swing[:, None, None, None] == np.arange(2)[None, :, None, None],
-                        self._place_swing(ch, q, x, l1, l2, scale, r, g[:, 1:], swing, u, place),
+                        self._place_swing(ch, q, roll, x, l1, l2, scale, r, g[:, 1:], swing, u, place),
                         state.kept("held") * np.exp(-since / SWING_HOLD)[:, None, None, None])
         held[~walking] = 0.0
         state.keep("held", held * HELD)
@@ -283,14 +294,14 @@ class Walk(ElementaryMovement):
         out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
         return out
 
-    def _place_swing(self, ch, q, x, l1, l2, scale, r, g, swing, u, place):
+    def _place_swing(self, ch, q, roll, x, l1, l2, scale, r, g, swing, u, place):
         """The correction [n, 2 (left, right), K, len(JOINTS)] (rad) of the swing leg's keyed
         angles (at plan grid points g [n, K] of plans r [n]; zero for the other leg, and for
         both where none swings) that sends its ankle where the plan puts it from the hip, moved
         ``place`` [n] m sideways in the walk frame, in the world: for the pelvis tilted as it is
-        (q [n, nq]; x [n, nbody, 7] its body poses; l1, l2 [n] the legs' segments (m), scale [n]
-        the body scale; its roll, and SWING_PITCH of its pitch), not
-        upright as planned, and the ankle at the plan's height above the ground, wherever the
+        (q [n, nq], roll [n] the pelvis' roll (rad); x [n, nbody, 7] its body poses; l1, l2 [n]
+        the legs' segments (m), scale [n] the body scale; its roll, and SWING_PITCH of its
+        pitch), not upright as planned, and the ankle at the plan's height above the ground, wherever the
         hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
         lower than planned does not leave the foot short of the ground or push it in. The
         correction (the closed-form IK of legs.py for the pelvis so tilted, less that for the
@@ -299,7 +310,6 @@ class Walk(ElementaryMovement):
         The pelvis' yaw off the heading is left to the heading feedback (hip_rot)."""
         l1, l2, scale = l1[:, None], l2[:, None], scale[:, None, None]
         # the pelvis' tilt, without its yaw: its roll, and SWING_PITCH of its pitch
-        roll = np.arcsin(np.clip(qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))[:, 2], -1.0, 1.0))  # left side up
         pitch = -SWING_PITCH * np.arcsin(np.clip(qrot(q[:, 3:7], np.array([1.0, 0.0, 0.0]))[:, 2], -1.0, 1.0))
         zero = np.zeros_like(roll)
         tilt = qmul(np.stack([np.cos(pitch / 2), zero, np.sin(pitch / 2), zero], 1),
@@ -364,6 +374,15 @@ def _ankles(ch, q):
     ankle, hip = (np.stack([x[:, ch.body_names.index(f"{b}_{s}"), :3] for s in "lr"], 1).astype(float)
                   for b in ("foot", "thigh"))
     return np.concatenate([ankle - hip, ankle[..., 2:]], -1)
+
+
+def _roll(q, qd):
+    """The pelvis' roll [n] (rad, left side up) of poses q [n, nq], and its rate [n] (rad/s) at
+    velocities qd [n, >= 6] (the free joint's angular velocity in the pelvis' frame)."""
+    e = qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))  # the pelvis' left, in the world
+    w = qrot(q[:, 3:7], qd[:, 3:6])
+    roll = np.arcsin(np.clip(e[:, 2], -1.0, 1.0))
+    return roll, (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / np.maximum(np.cos(roll), 0.1)
 
 
 def _wrap(a):

@@ -484,6 +484,28 @@ def test_a_swing_legs_sideways_correction_decays_after_its_swing_instead_of_vani
     np.testing.assert_allclose(diff[1], np.where(held, diff[0] * np.exp(-0.05 / SWING_HOLD), 0.0), rtol=1e-9, atol=1e-12)
 
 
+def test_the_walks_stance_hip_gives_way_to_sway_times_the_pelvis_roll_in_single_support(lib, ch):
+    """Mid-swing of the first step (the left foot's), a pelvis rolled left side up by 0.05 rad
+    and rolling on at 0.4 rad/s gets the stance (right) hip_abd keyed sway (0.05 + 0.4 L) rad
+    more abducted at each lead L than with sway 0, and every other key the same; in the double
+    support after the swing, no key differs."""
+    from warpanim.motions.walk import LEADS
+    walk, n = lib["walk"], 2
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    params["sway"][1] = 0.0
+    started, t = _walk_started(walk, ch, params)
+    q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+    q[:, 3:7] = [np.cos(0.025), np.sin(0.025), 0.0, 0.0]  # 0.05 rad about +X: the left side up
+    qd[:, 3] = 0.4  # rad/s about the pelvis' X, the world's too
+    for t, swing in ((t, 0), (1.6, 0), (1.65, -1)):  # as above: the body at rest, the clock trails
+        state = MovementState(ch, q, qd, None, t, memo=started.memo)
+        keys = walk.keys(t, state, params)
+        np.testing.assert_array_equal(state.kept("swing"), swing)
+        for dof, (_, v) in keys.items():
+            want = params["sway"][0] * (0.05 + 0.4 * LEADS) if dof == "hip_abd_r" and swing == 0 else 0.0
+            np.testing.assert_allclose(v[0] - v[1], want, rtol=1e-6, atol=1e-12, err_msg=f"{dof} at {t} s")
+
+
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
     the time by which the CoM's progress trails the plan's at the clock, both taken from the
