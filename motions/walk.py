@@ -178,7 +178,8 @@ def planned_steps(steps):
 class Walk(ElementaryMovement):
     name = "walk"
     doc = ("Walk `steps` steps on flat ground, `stride` m per two steps, `step` s each, left foot first, with "
-           "lateral balance, foot placement, heading feedback and arm swing; ends standing, feet side by side.")
+           "lateral balance, foot placement, the stance hip giving way to the pelvis' roll, heading feedback and "
+           "arm swing; ends standing, feet side by side.")
     dofs = DOFS + ARM_DOFS
     params = (Param("steps", "int", (1, 10000), 8, "", "steps to take (the last one closes beside the other foot)"),
               Param("stride", "float", (0.2, 1.0), 0.6, "m", "length of a gait cycle (two steps)"),
