@@ -52,6 +52,7 @@ UPRIGHT_Z = 0.75  # m, pelvis height of an upright humanoid at body scale 1 (sta
 DIRECTIONS = 8
 PHASES = 4
 FORCES = (0.0, 25.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
+TARGET_N = 350.0  # N: the issue's push (SIMBICON's published figure), plotted and made an example of
 PUSH_S, AFTER_S = 0.2, 3.0
 SCALE_BINS = (0.85, 0.95, 1.05, 1.15)  # body scales of the push survival by scale (the walks' range in thirds)
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
@@ -231,14 +232,14 @@ def main(argv=None):
             lines += ["", f"Largest force x {PUSH_S:g} s (its impulse) that {label}, per direction: "
                       + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + ("none (not even 0 N)" if np.isnan(m) else
                                   f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
-        bins, mass, ref = list(zip(SCALE_BINS, SCALE_BINS[1:])), float(ch.body_mass.sum()), 350.0
-        dv = ", ".join(f"{ref * PUSH_S / (mass * s**3):.2g} m/s at scale {s:g}" for s in (SCALE_BINS[0], 1.0, SCALE_BINS[-1]))
-        lines += ["", f"By body scale (a push moves a light body more: the mass is {mass:g} kg x scale^3, so {ref:g} N x "
-                  f"{PUSH_S:g} s, {ref * PUSH_S:g} N s, changes the centre of mass' velocity by {dv}):",
+        bins, mass = list(zip(SCALE_BINS, SCALE_BINS[1:])), float(ch.body_mass.sum())
+        dv = ", ".join(f"{TARGET_N * PUSH_S / (mass * s**3):.2g} m/s at scale {s:g}" for s in (SCALE_BINS[0], 1.0, SCALE_BINS[-1]))
+        lines += ["", f"By body scale (a push moves a light body more: the mass is {mass:g} kg x scale^3, so {TARGET_N:g} N x "
+                  f"{PUSH_S:g} s, {TARGET_N * PUSH_S:g} N s, changes the centre of mass' velocity by {dv}):",
                   "", "| force (N) | " + " | ".join(f"scale {lo:g} to {hi:g}" for lo, hi in bins) + " |",
                   "|---" * (len(bins) + 1) + "|"]
         lines += [f"| {f:g} | " + " | ".join(f"{100 * b:.1f} %" for b in r[1]) + " |" for f, r in runs.items()]
-        plots["push"] = shares[350.0]
+        plots["push"] = shares[TARGET_N]
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "
                   f"(up to {comp.steps:,} instance-steps; a failed instance stops): highest "
@@ -275,7 +276,8 @@ def _plot(plots, path):
             ax.set(xlabel="distance walked (m)", ylabel="variants", title="walking")
         else:
             im = ax.imshow(100 * data, vmin=0, vmax=100, aspect="auto")
-            ax.set(xlabel="gait phase (quarter of a cycle)", ylabel="direction (x 45 deg)", title="350 N x 0.2 s push")
+            ax.set(xlabel="gait phase (quarter of a cycle)", ylabel="direction (x 45 deg)",
+                   title=f"{TARGET_N:g} N x {PUSH_S:g} s push")
             fig.colorbar(im, ax=ax, label="upright (%)")
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")

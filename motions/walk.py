@@ -302,8 +302,8 @@ class Walk(ElementaryMovement):
         ``place`` [n] m sideways in the walk frame, in the world: for the pelvis tilted as it is
         (q [n, nq], roll [n] the pelvis' roll (rad); x [n, nbody, 7] its body poses; l1, l2 [n]
         the legs' segments (m), scale [n] the body scale; its roll, and SWING_PITCH of its
-        pitch), not upright as planned, and the ankle at the plan's height above the ground, wherever the
-        hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
+        pitch), not upright as planned, and the ankle at the plan's height above the ground,
+        wherever the hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
         lower than planned does not leave the foot short of the ground or push it in. The
         correction (the closed-form IK of legs.py for the pelvis so tilted, less that for the
         plan's upright pelvis) is ramped in over the first SWING_RAMP of the single support, u
