@@ -108,10 +108,11 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     return np.array(share)
 
 
-def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False):
+def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False, tick=0.01):
     """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed),
     set down on the ground, walking ``steps(stride)`` steps: the library's walk_steps (walk, then
-    stand), or (keys_only) its key-only gait movements: walk_start, walk_cycle repeated, walk_stop."""
+    stand), or (keys_only) its key-only gait movements: walk_start, walk_cycle repeated, walk_stop;
+    the scheduler ticks every ``tick`` s."""
     lib = library()
     rng = np.random.default_rng(seed)
     stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
@@ -124,10 +125,10 @@ def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False):
         labels = ["walk_start"] + ["walk_cycle"] + [f"walk_cycle#{k}" for k in range(2, cycles + 1)] + ["walk_stop"]
         gait = CompoundMovement("walk_keys", [parts], merge={p: [f"{lab}.{p}" for lab in labels] for p in ("stride", "step")})
         # walk_cycle's stride is one step's length, at least 0.3 m
-        return sim, wa.Scheduler(sim, gait, params={"stride": np.maximum(stride / 2, 0.3), "step": step}, tick=0.01), \
+        return sim, wa.Scheduler(sim, gait, params={"stride": np.maximum(stride / 2, 0.3), "step": step}, tick=tick), \
             (stride, step, scale)
     params = {"steps": steps(stride), "stride": stride, "step": step}
-    return sim, wa.Scheduler(sim, lib["walk_steps"], params=params, tick=0.01), (stride, step, scale)
+    return sim, wa.Scheduler(sim, lib["walk_steps"], params=params, tick=tick), (stride, step, scale)
 
 
 def walk(n, dev, distance, comp=None, keys_only=False):

@@ -1,14 +1,21 @@
-"""What the scheduler costs: host time of a crowd changing movement every 0.5 s per instance.
+"""What the scheduler costs: host time of a crowd changing movement, or walking with feedback.
 
     python benchmarks/scheduler.py [--device cuda:0] [--sizes 1024,8192] [--ticks 0.005,0.01,0.02]
+        [--movement arms|walk]
 
-The built-in humanoid raises and lowers its arms in turn, 8 movements in sequence, each
-lasting 0.4-0.6 s (a different duration per instance, so that transitions spread over the
-ticks; 0.5 s on average); each ends on its final condition. Measured: the wall time of
-``Scheduler.run`` for 4 s of simulated time, and the wall time of the same steps in the same
-chunks without the scheduler; the host's share is the difference over the scheduler's wall
-time. There is no peer: neither MuJoCo nor MuJoCo Warp schedules movements; the reference is
-the bare simulation in the same run. Appends to benchmarks/RESULTS.md.
+* arms (the default): the built-in humanoid raises and lowers its arms in turn, 8 movements in
+  sequence, each lasting 0.4-0.6 s (a different duration per instance, so that transitions
+  spread over the ticks; 0.5 s on average); each ends on its final condition.
+* walk: capability.py's walking crowd (stride, step time and body scale varied per instance,
+  its seed), the library's ``walk`` with its feedback, whose keys are recomputed from the state
+  at every tick on the host: the scheduler's cost is then mostly the walk's.
+Measured: the wall time of ``Scheduler.run`` for 4 s of simulated time, and the wall time of
+the simulation's steps within it (synchronised after each chunk); the host's share is the
+rest over the scheduler's wall time. There is no peer: neither MuJoCo nor MuJoCo Warp schedules
+movements; the reference is the simulation's own steps in the same run. (Before 2026-12-18 the
+reference was a bare simulation stepped apart, at rest: a walking crowd's steps cost more than a
+standing one's, so that would count part of the walk's contacts as the host's.) Appends to
+benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -54,30 +61,40 @@ def plan():
     return wa.CompoundMovement("arms", [parts], merge={"time": [f"m{k}.time" for k in range(8)]})
 
 
-def measure(ch, n, dev, tick):
-    rng = np.random.default_rng(0)
-    times = rng.uniform(0.4, 0.6, n)
+def setup(ch, n, dev, tick, movement):
+    """A simulation of n instances and its scheduler running ``movement`` (arms or walk)."""
+    if movement == "walk":
+        import capability
+        return capability.walk_setup(n, dev, lambda stride: np.full(len(stride), 12), tick=tick)[:2]
+    times = np.random.default_rng(0).uniform(0.4, 0.6, n)
+    sim = wa.Simulation(ch, n, dt=1e-3, device=dev)
+    return sim, wa.Scheduler(sim, plan(), params={"time": times}, tick=tick)
+
+
+def measure(ch, n, dev, tick, movement="arms"):
+    """Wall time (s) of the scheduler's run, of the simulation steps within it (synchronised
+    after each), the ticks, the movement starts and the failed instances."""
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
-    for _ in range(2):  # the first run compiles and captures
-        sim = wa.Simulation(ch, n, dt=1e-3, device=dev)
-        sched = wa.Scheduler(sim, plan(), params={"time": times}, tick=tick)
+    for _ in range(2):  # the first run compiles, captures (and plans the walks)
+        sim, sched = setup(ch, n, dev, tick, movement)
+        step, spent = sim.step, [0.0]
+
+        def timed(*args, **kwargs):
+            t = time.perf_counter()
+            step(*args, **kwargs)
+            sync()
+            spent[0] += time.perf_counter() - t
+
+        sim.step = timed
         sync()
         t0 = time.perf_counter()
         sched.run(duration=DURATION)
         sync()
         t_sched = time.perf_counter() - t0
     ticks = int(round(DURATION / (sim.dt * sched.tick_steps)))
-    bare = wa.Simulation(ch, n, dt=1e-3, device=dev)
-    bare.step(sched.tick_steps)
-    sync()
-    t0 = time.perf_counter()
-    for _ in range(ticks):
-        bare.step(sched.tick_steps)
-    sync()
-    t_bare = time.perf_counter() - t0
     e = sched.events
     transitions = int((e["kind"] == wa.scheduler.EVENT_KINDS.index("start")).sum())
-    return t_sched, t_bare, ticks, transitions, int((sched.status == wa.scheduler.FAILED).sum())
+    return t_sched, spent[0], ticks, transitions, int((sched.status == wa.scheduler.FAILED).sum())
 
 
 def main(argv=None):
@@ -85,26 +102,30 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--sizes", default=None)
     p.add_argument("--ticks", default="0.005,0.01,0.02", help="scheduler tick intervals, s")
+    p.add_argument("--movement", choices=("arms", "walk"), default="arms")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
     cuda = wp.get_device(dev).is_cuda
     sizes = [int(s) for s in (args.sizes or ("1024,8192" if cuda else "256")).split(",")]
     ch = wa.load_character("humanoid")
-    lines = ["| N | tick (ms) | scheduler wall (s) | bare steps wall (s) | host share | host per tick (ms) "
+    lines = ["| N | tick (ms) | scheduler wall (s) | steps wall (s) | host share | host per tick (ms) "
              "| movement starts | failed |", "|" + "---|" * 8]
     for n in sizes:
         for tick in [float(t) for t in args.ticks.split(",")]:
-            ts, tb, ticks, starts, failed = measure(ch, n, dev, tick)
+            ts, tb, ticks, starts, failed = measure(ch, n, dev, tick, args.movement)
             row = (f"| {n} | {tick * 1e3:g} | {ts:.3f} | {tb:.3f} | {max(ts - tb, 0) / ts:.1%} "
                    f"| {max(ts - tb, 0) / ticks * 1e3:.3f} | {starts} | {failed} |")
             lines.append(row)
             print(row, flush=True)
     name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
+    what = ("capability.py's walking crowd (library walk, keys recomputed from the state at every tick; "
+            "stride, step time and body scale per instance)" if args.movement == "walk" else
+            "8 arm movements in sequence of 0.4-0.6 s each")
     report("scheduler", name, "scheduler.py", argv,
-           f"Built-in humanoid, 8 arm movements in sequence of 0.4-0.6 s each, {DURATION:g} s simulated at "
-           "dt = 1 ms; host share = (scheduler wall - bare steps wall) / scheduler wall. No peer (MuJoCo and "
-           "MuJoCo Warp have no movement scheduler); the bare simulation is the reference.", lines,
+           f"Built-in humanoid, {what}, {DURATION:g} s simulated at "
+           "dt = 1 ms; host share = (scheduler wall - wall of the steps within it) / scheduler wall. No peer (MuJoCo and "
+           "MuJoCo Warp have no movement scheduler); the simulation's own steps are the reference.", lines,
            not args.no_results)
 
 

@@ -464,3 +464,19 @@ def test_toml_errors_found_when_run(arm, device, tmp_path):
     with pytest.raises(wa.MovementError, match=f"{p}: movement 'm': swing: character 'arm': support group 'foot' "
                                                "names no support point"):
         wa.Scheduler(_sim(arm, 1, device), wa.load_movement(p))
+
+
+def test_a_movement_states_character_is_each_rows_variant_kept_while_the_rows_stay(arm):
+    """MovementState.character: variant k of the crowd for the row of instance k, in row order;
+    the same object (and so its uploaded model) from tick to tick while the rows are the same,
+    a new one when they change."""
+    ch = arm.with_variants(body_scale=[0.9, 1.0, 1.1])
+    memo, q, qd = {}, np.zeros((2, ch.nq)), np.zeros((2, ch.nv))
+    state = lambda rows: wa.MovementState(ch, q, qd, None, np.zeros(2), np.array(rows), memo)  # noqa: E731
+    first = state([2, 0]).character
+    np.testing.assert_allclose(first.body_scale, [1.1, 0.9])
+    assert state([2, 0]).character is first
+    other = state([0, 1]).character
+    assert other is not first
+    np.testing.assert_allclose(other.body_scale, [0.9, 1.0])
+    assert wa.MovementState(arm, q, qd, None, np.zeros(2), np.array([1, 0])).character is arm  # one variant: itself

@@ -250,6 +250,11 @@ def test_clamped_spline_through_keys():
     for x in t[0, 1:-1]:  # C2 at interior knots
         lo, hi = evaluate(coef, t, x - 1e-9)[0], evaluate(coef, t, x + 1e-9)[0]
         np.testing.assert_allclose(lo[1:], hi[1:], atol=1e-5)
+    # a batch: each row is its own spline, whatever the others are
+    t2, p2, v2 = np.vstack([t, [0.0, 0.1, 0.5, 0.6]]), np.vstack([p, [0.0, -1.0, 2.0, 0.3]]), np.array([1.5, -0.7])
+    both = clamped_cubic(t2, p2, v2)
+    np.testing.assert_array_equal(both[:1], coef)
+    np.testing.assert_array_equal(both[1:], clamped_cubic(t2[1:], p2[1:], v2[1:]))
 
 
 BOX = """<mujoco><worldbody><body name="box" pos="0 0 {z}"><freejoint/>

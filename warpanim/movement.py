@@ -58,6 +58,9 @@ class MovementError(ValueError):
     pass
 
 
+_CHARACTER = ("character",)  # the memo's key for MovementState.character: keep() takes str names, never a tuple
+
+
 class MovementState:
     """The state of the n instances a movement is computed for: q [n, nq], qd [n, nv],
     support [n, nsp] (bool), time [n] (s), rows [n] (their instance numbers, so that
@@ -88,8 +91,14 @@ class MovementState:
 
     @property
     def character(self):
-        """The character with one variant per row, in row order (for IK and kinematics)."""
-        return self.ch.variant(self.rows) if self.ch.num_variants > 1 else self.ch
+        """The character with one variant per row, in row order (for IK and kinematics); kept
+        from tick to tick while the rows stay the same, with the model it uploads."""
+        if self.ch.num_variants == 1:
+            return self.ch
+        rows, kept = self.rows.tobytes(), self.memo.get(_CHARACTER)
+        if kept is None or kept[0] != rows:
+            kept = self.memo[_CHARACTER] = (rows, self.ch.variant(self.rows))
+        return kept[1]
 
     def p(self, dof) -> np.ndarray:
         k = self.ch.dof_index(dof)
