@@ -246,23 +246,16 @@ def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Progr
 
 
 @wp.kernel
-def set_keys_kernel(st: State, ints: wp.array(dtype=int), floats: wp.array3d(dtype=float), S: int):
-    """New ideal trajectories for some instances and DOFs. ints: n rows, then D DOFs, then D
-    segment counts (-1: the DOF goes limp); floats [n, D, 5 S + 2]: segment start times (s)
-    [S], coefficients [S, 4], the value held after the last key and its time (s)."""
+def relax_kernel(st: State, rows: wp.array(dtype=int), dofs: wp.array(dtype=int), qadr: wp.array(dtype=int)):
+    """DOFs dofs [D] of instances rows [n] go limp (muscles off, no ideal), holding their
+    position now (q at qpos address qadr [D]) as the value a condition on their ideal sees.
+    Launched over [n, D]."""
     r, c = wp.tid()
-    n = floats.shape[0]
-    D = floats.shape[1]
-    i = ints[r]
-    k = ints[n + c]
-    nseg = ints[n + D + c]
-    for s in range(nseg):
-        st.seg_t[i, k, s] = floats[r, c, s]
-        st.seg_c[i, k, s] = wp.vec4(floats[r, c, S + 4 * s], floats[r, c, S + 4 * s + 1],
-                                    floats[r, c, S + 4 * s + 2], floats[r, c, S + 4 * s + 3])
-    st.seg_n[i, k] = nseg
-    st.hold[i, k] = floats[r, c, 5 * S]
-    st.end_t[i, k] = floats[r, c, 5 * S + 1]
+    i = rows[r]
+    k = dofs[c]
+    st.seg_n[i, k] = -1
+    st.hold[i, k] = st.q[i, qadr[c]]
+    st.end_t[i, k] = st.t[i]
 
 
 @wp.kernel

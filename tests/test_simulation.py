@@ -15,7 +15,7 @@ import warpanim as wa
 from mjref import PenaltyContact
 from warpanim.kernels.muscles import Muscles, force_length, force_velocity_and_slope, muscle_pair, relax
 from warpanim.muscles import make_muscles, muscle_table
-from warpanim.splines import clamped_cubic, evaluate
+from warpanim.splines import clamped_cubic, evaluate, from_state
 
 ARM = """<mujoco><worldbody><body name="arm" pos="0 0 1"><joint name="shoulder" axis="0 1 0" range="-150 150"
   damping="0.1"/><geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.04" mass="2"/></body></worldbody>
@@ -256,6 +256,48 @@ def test_clamped_spline_through_keys():
     np.testing.assert_array_equal(both[:1], coef)
     np.testing.assert_array_equal(both[1:], clamped_cubic(t2[1:], p2[1:], v2[1:]))
 
+
+
+def test_device_spline_fit_matches_the_float64_reference(humanoid, device, rng):
+    """fit_keys_kernel (float32, on the device) against splines.from_state (float64, on the keys
+    as uploaded): the same spline from each DOF's state through 1 ... max_keys keys. Evaluated
+    across its span, p, p' and p'' are within 10 times what rounding the inputs to float32
+    changes in the float64 spline (its conditioning at float32's precision)."""
+    n, S = 6, 16
+    sim = wa.Simulation(humanoid, n, device=device, max_keys=S)
+    q, qd = humanoid.rest_pose().repeat(n, 0), np.zeros((n, humanoid.nv))
+    q[:, 7:] += rng.normal(0, 0.2, (n, humanoid.nq - 7))
+    qd[:, 6:] = rng.normal(0, 2.0, (n, humanoid.nv - 6))
+    sim.set_state(q, qd)
+    sim.step(25)  # moving, at a time other than 0
+    q, qd, _, now = sim.rows_state(np.arange(n))
+    dofs = humanoid.dof_names[6:6 + S]
+    keys = {}
+    for K, dof in enumerate(dofs, 1):  # K keys for the K-th DOF, spaced 0.01 to 0.3 s
+        times = np.cumsum(rng.uniform(0.01, 0.3, (n, K)), 1)
+        keys[dof] = (times, rng.uniform(-1.5, 1.5, (n, K)))
+    sim.upload_keys(np.arange(n), keys)
+    st = sim._st
+    seg_t, seg_c, seg_n = st.seg_t.numpy().astype(float), st.seg_c.numpy().astype(float), st.seg_n.numpy()
+    hold, end_t = st.hold.numpy(), st.end_t.numpy()
+    ulp = lambda a: a * (1 + rng.choice([-1.0, 1.0], np.shape(a)) * 2.0**-24)  # noqa: E731 (one float32 rounding)
+    for K, dof in enumerate(dofs, 1):
+        k = humanoid.dof_index(dof)
+        times, values = (a.astype(np.float32).astype(float) for a in keys[dof])  # as uploaded
+        p0, v0 = q[:, humanoid.jnt_qposadr[humanoid.dof_jnt[k]]], qd[:, k]
+        knots, coef = from_state(p0, v0, times, values)
+        rounded = from_state(ulp(p0), ulp(v0), ulp(times), ulp(values))
+        assert np.all(seg_n[:, k] == K)
+        np.testing.assert_allclose(seg_t[:, k, :K] - now[:, None], knots[:, :-1], atol=1e-6)
+        np.testing.assert_array_equal(hold[:, k], values[:, -1])
+        np.testing.assert_allclose(end_t[:, k] - now, times[:, -1], atol=1e-6)
+        err, spread = np.zeros(3), np.zeros(3)
+        for x in np.linspace(0.0, times[:, -1].min(), 25):
+            got = evaluate(seg_c[:, k, :K], np.concatenate([seg_t[:, k, :K], end_t[:, k, None]], 1) - now[:, None], x)
+            ref = evaluate(coef, knots, x)
+            err = np.maximum(err, np.abs(got - ref).max(0))
+            spread = np.maximum(spread, np.abs(evaluate(rounded[1], rounded[0], x) - ref).max(0))
+        assert np.all(err <= 10 * spread + 1e-9), (K, err, spread)
 
 BOX = """<mujoco><worldbody><body name="box" pos="0 0 {z}"><freejoint/>
   <geom type="box" size="0.15 0.1 0.05" mass="10"/></body></worldbody></mujoco>"""

@@ -234,10 +234,10 @@ class Scheduler:
         params = {k: v[rows] for k, v in self.node_params[b].items()}
         state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b])
         keys = self._keys(node, np.zeros(n), state, params)
-        self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
+        self.sim.upload_keys(rows, keys, owner=f"movement '{node.path}'")
         self._lift(node, np.zeros(n), state, params)
         if m.limp:
-            self.sim.relax(m.limp, rows, q, time)
+            self.sim.relax(m.limp, rows)
         env = dict(params, duration=np.asarray(m.duration(params), float))
         lv = leaf_values(self._leaves[b], self.ch, env, env["duration"], n)
         for j, leaf in enumerate(self._leaves[b]):  # elapsed intervals in whole steps
@@ -276,7 +276,7 @@ class Scheduler:
             t = (now - self.start_step[rows, b]) * self.sim.dt
             state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b])
             keys = self._keys(node, t, state, params)
-            self.sim.upload_keys(rows, keys, q, qd, time, owner=f"movement '{node.path}'")
+            self.sim.upload_keys(rows, keys, owner=f"movement '{node.path}'")
             self._lift(node, t, state, params)
 
     def _lift(self, node, t, state, params):

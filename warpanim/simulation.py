@@ -26,9 +26,9 @@ from .kernels.contact import Contact
 from .kernels.dynamics import make_data
 from .kernels.conditions import Programs, Slots
 from .kernels import outcomes as oc
-from .kernels.step import State, gather_state_kernel, sense_kernel, set_keys_kernel, step_kernel
+from .kernels.splines import fit_keys_kernel
+from .kernels.step import State, gather_state_kernel, relax_kernel, sense_kernel, step_kernel
 from .muscles import make_muscles
-from .splines import from_state
 
 
 @dataclasses.dataclass
@@ -193,8 +193,7 @@ class Simulation:
         rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
         if len(rows) and (rows.min() < 0 or rows.max() >= self.n):
             raise ValueError(f"instances must lie in 0..{self.n - 1}")
-        q, qd, _, now = self.rows_state(rows)
-        self.upload_keys(rows, {dof: (times, values)}, q, qd, now)
+        self.upload_keys(rows, {dof: (times, values)})
 
     def rows_state(self, rows: np.ndarray):
         """q [n, nq], qd [n, nv], support [n, nsp] (bool) and time [n] (s) of some instances,
@@ -211,16 +210,16 @@ class Simulation:
         nq, nv = ch.nq, ch.nv
         return (a[:, :nq], a[:, nq:nq + nv], a[:, nq + nv:nq + nv + len(ch.support_point_names)] > 0.5, a[:, -1])
 
-    def upload_keys(self, rows: np.ndarray, keys: dict, q: np.ndarray, qd: np.ndarray, now: np.ndarray,
-                    owner: str = ""):
-        """Ideal trajectories {dof: (times, values)} (see set_keys) for instances ``rows``, whose
-        q, qd and time (s) are given: one spline fit on the host per number of keys, one upload."""
+    def upload_keys(self, rows: np.ndarray, keys: dict, owner: str = ""):
+        """Ideal trajectories {dof: (times, values)} (see set_keys) for instances ``rows``, fitted
+        on the device from their state now (kernels/splines.py: fit_keys_kernel): one upload, one
+        launch."""
         ch, n, S = self.ch, len(rows), self.max_keys
         if n == 0 or not keys:
             return
         who = f"{owner}: " if owner else ""
-        dofs, nseg, fits, floats = [], [], {}, np.zeros((n, len(keys), 5 * S + 2), np.float32)
-        for c, (dof, (times, values)) in enumerate(keys.items()):
+        dofs, checked = [], []
+        for dof, (times, values) in keys.items():
             k = ch.dof_index(dof)
             name = ch.dof_names[k]
             if ch.jnt_type[ch.dof_jnt[k]] == 0:
@@ -242,46 +241,35 @@ class Simulation:
             if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
                 raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
             dofs.append(k)
-            nseg.append(K)
-            fits.setdefault(K, []).append((c, k, times, values))
-        for K, group in fits.items():  # one spline fit for all DOFs with K keys
-            cols, ks = [g[0] for g in group], [g[1] for g in group]
-            times, values = np.stack([g[2] for g in group], 1), np.stack([g[3] for g in group], 1)  # [n, d, K]
-            p0, v0 = q[:, ch.jnt_qposadr[ch.dof_jnt[ks]]], qd[:, ks]  # [n, d]
-            knots, coef = from_state(p0.reshape(-1), v0.reshape(-1), times.reshape(-1, K), values.reshape(-1, K))
-            floats[:, cols, :K] = now[:, None, None] + knots[:, :-1].reshape(n, len(ks), K)
-            floats[:, cols, S:S + 4 * K] = coef.reshape(n, len(ks), 4 * K)
-            floats[:, cols, 5 * S] = values[..., -1]
-            floats[:, cols, 5 * S + 1] = now[:, None] + times[..., -1]
-        self._write_segments(rows, dofs, nseg, floats)
+            checked.append((times, values))
+        W = max(t.shape[1] for t, _ in checked)
+        packed = np.zeros((n, len(dofs), 2 * W), np.float32)  # per row and DOF: times [W], values [W]
+        for c, (times, values) in enumerate(checked):
+            packed[:, c, :times.shape[1]] = times
+            packed[:, c, W:W + times.shape[1]] = values
+        st, a, counts = self._st, self._ints, [t.shape[1] for t, _ in checked]
+        wp.launch(fit_keys_kernel, dim=(n, len(dofs)), device=self.device,
+                  inputs=[st.q, st.qd, st.t, a(rows), a(dofs), a(ch.jnt_qposadr[ch.dof_jnt[dofs]]), a(counts),
+                          wp.array(packed, dtype=float, device=self.device)],
+                  outputs=[st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t])
 
-    def _write_segments(self, rows, dofs, nseg, floats):
-        """One set_keys_kernel launch: per row and DOF, nseg segments (-1: limp) from floats."""
-        dev = self.device
-        ints = np.concatenate([rows, dofs, nseg]).astype(np.int32)
-        wp.launch(set_keys_kernel, dim=(len(rows), len(dofs)), device=dev, inputs=[
-            self._st, wp.array(ints, dtype=int, device=dev), wp.array(floats, dtype=float, device=dev),
-            self.max_keys])
+    def _ints(self, x) -> wp.array:
+        return wp.array(np.asarray(x, np.int32), dtype=int, device=self.device)
 
-    def relax(self, dofs, instances=None, q=None, now=None):
+    def relax(self, dofs, instances=None):
         """Switch the muscles of these DOFs (names or indices) off on the given instances (default
         all N): the DOFs go limp, their strains decay at the fall rate and only the passive
         elastic forces near the joint limits act, until keys are set for them again (set_keys,
-        or a movement that drives them). q [n, nq] and now [n] (s): those instances' state where
-        the caller has just read it (default: read here)."""
+        or a movement that drives them)."""
         rows = np.arange(self.n) if instances is None else np.asarray(instances, np.int64).reshape(-1)
         ks = [self.ch.dof_index(d) for d in dofs]
         if any(self.ch.jnt_type[self.ch.dof_jnt[k]] == 0 for k in ks):
             raise ValueError("the free root's DOFs have no muscles to relax")
         if not len(rows) or not ks:
             return
-        if q is None or now is None:
-            q, _, _, now = self.rows_state(rows)
-        S = self.max_keys
-        floats = np.zeros((len(rows), len(ks), 5 * S + 2), np.float32)
-        floats[:, :, 5 * S] = q[:, [self.ch.jnt_qposadr[self.ch.dof_jnt[k]] for k in ks]]
-        floats[:, :, 5 * S + 1] = now[:, None]
-        self._write_segments(rows, ks, np.full(len(ks), -1), floats)
+        a = self._ints
+        wp.launch(relax_kernel, dim=(len(rows), len(ks)), device=self.device,
+                  inputs=[self._st, a(rows), a(ks), a(self.ch.jnt_qposadr[self.ch.dof_jnt[ks]])])
 
     def push(self, body: str | int, force, start, duration, instances=None):
         """Push a body (name or index) with force [3] or [n, 3] (N, world, at its CoM) from

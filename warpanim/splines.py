@@ -1,4 +1,7 @@
-"""Host side of the ideal trajectories: C2 cubic splines through keys, vectorised over instances.
+"""The ideal trajectories' splines in float64 on the host: C2 cubic splines through keys,
+vectorised over instances. The simulation fits them on the device (kernels/splines.py,
+``fit_keys_kernel``, float32); this is its reference, and what key extraction (extract.py)
+evaluates.
 
 A spline starts from the DOF's current actual state (position and velocity at t = 0, "now")
 and passes through the keys ⟨t_k, p_k⟩; it ends at rest on the last key (end slope 0), as
