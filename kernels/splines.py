@@ -75,14 +75,11 @@ def fit_keys_kernel(q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float), t: 
     # forward sweep: (c', r') of row j kept in seg_c[i, k, j - 1][2, 3]
     cp = float(0.0)
     rp = float(0.0)
+    ta = float(0.0)  # knots j - 1 and j: (ta, pa), (tb, pb)
+    pa = p0
+    tb = keys[r, c, 0]
+    pb = keys[r, c, W]
     for j in range(1, K):
-        ta = float(0.0)
-        pa = p0
-        if j > 1:
-            ta = keys[r, c, j - 2]
-            pa = keys[r, c, W + j - 2]
-        tb = keys[r, c, j - 1]
-        pb = keys[r, c, W + j - 1]
         tc = keys[r, c, j]
         pc = keys[r, c, W + j]
         h0 = tb - ta
@@ -96,6 +93,10 @@ def fit_keys_kernel(q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float), t: 
         cp = h0 / den
         rp = (rhs - lo * rp) / den
         seg_c[i, k, j - 1] = wp.vec4(0.0, 0.0, cp, rp)
+        ta = tb
+        pa = pb
+        tb = tc
+        pb = pc
     # back substitution: m_j kept in seg_c[i, k, j][1] (m_K = 0)
     m_next = float(0.0)
     for jj in range(K - 1):

@@ -205,7 +205,7 @@ class Simulation:
         nsp = self._st.support.shape[1]
         out = wp.empty((n, ch.nq + ch.nv + nsp + 1), dtype=float, device=self.device)
         wp.launch(gather_state_kernel, dim=n, device=self.device,
-                  inputs=[self._st, wp.array(rows.astype(np.int32), dtype=int, device=self.device), out])
+                  inputs=[self._st, self._ints(rows), out])
         a = out.numpy().astype(float)
         nq, nv = ch.nq, ch.nv
         return (a[:, :nq], a[:, nq:nq + nv], a[:, nq + nv:nq + nv + len(ch.support_point_names)] > 0.5, a[:, -1])

@@ -18,28 +18,27 @@ def clamped_cubic(t: np.ndarray, p: np.ndarray, v0: np.ndarray) -> np.ndarray:
     """Coefficients [N, K, 4] (a, b, c, d of a + b u + c u^2 + d u^3, u from each knot) of the
     C2 cubic spline through knots t [N, K+1] (increasing), values p [N, K+1], start slope v0 [N]
     and end slope 0."""
-    t, p = (np.ascontiguousarray(np.asarray(a, float).T) for a in (t, p))  # [K+1, N]: each knot's row contiguous
-    h = t[1:] - t[:-1]  # [K, N]
-    delta = (p[1:] - p[:-1]) / h
-    K = len(h)
+    h = np.diff(t, axis=1)  # [N, K]
+    delta = np.diff(p, axis=1) / h
+    K = h.shape[1]
     # slopes m_0..m_K: m_0 = v0, m_K = 0; interior rows j = 1..K-1 (tridiagonal, diagonally
     # dominant, solved by the Thomas algorithm): h_j m_{j-1} + 2(h_{j-1}+h_j) m_j + h_{j-1} m_{j+1} = r_j
-    m = np.zeros((K + 1, h.shape[1]))
-    m[0] = v0
+    m = np.zeros((len(h), K + 1))
+    m[:, 0] = v0
     if K > 1:
-        a, b, c = h[1:], 2 * (h[:-1] + h[1:]), h[:-1]
-        r = 3 * (h[1:] * delta[:-1] + h[:-1] * delta[1:])
-        r[0] -= a[0] * m[0]
+        a, b, c = h[:, 1:], 2 * (h[:, :-1] + h[:, 1:]), h[:, :-1]
+        r = 3 * (h[:, 1:] * delta[:, :-1] + h[:, :-1] * delta[:, 1:])
+        r[:, 0] -= a[:, 0] * m[:, 0]
         cp, rp = np.empty_like(b), np.empty_like(r)
-        cp[0], rp[0] = c[0] / b[0], r[0] / b[0]
+        cp[:, 0], rp[:, 0] = c[:, 0] / b[:, 0], r[:, 0] / b[:, 0]
         for j in range(1, K - 1):
-            den = b[j] - a[j] * cp[j - 1]
-            cp[j], rp[j] = c[j] / den, (r[j] - a[j] * rp[j - 1]) / den
-        m[K - 1] = rp[-1]
+            den = b[:, j] - a[:, j] * cp[:, j - 1]
+            cp[:, j], rp[:, j] = c[:, j] / den, (r[:, j] - a[:, j] * rp[:, j - 1]) / den
+        m[:, K - 1] = rp[:, -1]
         for j in range(K - 2, 0, -1):
-            m[j] = rp[j - 1] - cp[j - 1] * m[j + 1]
-    m0, m1 = m[:-1], m[1:]
-    return np.stack([p[:-1], m0, (3 * delta - 2 * m0 - m1) / h, (m0 + m1 - 2 * delta) / h**2], -1).transpose(1, 0, 2)
+            m[:, j] = rp[:, j - 1] - cp[:, j - 1] * m[:, j + 1]
+    m0, m1 = m[:, :-1], m[:, 1:]
+    return np.stack([p[:, :-1], m0, (3 * delta - 2 * m0 - m1) / h, (m0 + m1 - 2 * delta) / h**2], axis=-1)
 
 
 def from_state(p0, v0, times, values) -> tuple[np.ndarray, np.ndarray]:
