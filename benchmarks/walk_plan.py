@@ -46,8 +46,8 @@ import numpy as np
 import warp as wp
 
 import warpanim as wa
-from warpanim.dynamics import set_down
-from warpanim.motions.gait import DT, Plan, com_velocity, corrected, rates
+from warpanim.dynamics import centre_of_mass_velocity, set_down
+from warpanim.motions.gait import DT, Plan, corrected, rates
 from warpanim.motions.legs import SIDE_SIGN
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
@@ -161,7 +161,7 @@ def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
     full = np.stack([np.concatenate([q, np.repeat(q[-1:], length - len(q), 0)]) for q in qs])
     Q = full[:, :, cols]
     if lateral:
-        plan_vy = np.stack([com_velocity(ch, q, rates(q)[0])[:, 1] for q in full])
+        plan_vy = np.stack([centre_of_mass_velocity(ch, q, rates(q)[0])[:, 1] for q in full])
         leg = {s: (joints.index(f"hip_abd_{s}"), joints.index(f"ankle_inv_{s}"), SIDE_SIGN[s]) for s in "lr"}
         reach = plans[0].l1 + plans[0].l2
     T, Tss = np.array([pl.T[0] for pl in plans]), np.array([pl.Tss[0] for pl in plans])
@@ -189,7 +189,7 @@ def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
             v = Q[r[:, None], i]
             if lateral and self.stance:
                 g = np.clip(np.round((self.start[r] + t) / DT).astype(int), 0, length - 1)
-                vy = com_velocity(ch, state.q.astype(float), state.qd.astype(float))[:, 1]
+                vy = centre_of_mass_velocity(ch, state.q, state.qd)[:, 1]
                 shift = -lateral * (vy - plan_vy[r, g])  # m, the pelvis sideways
                 v = v.copy()
                 for s in self.stance:

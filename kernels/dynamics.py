@@ -458,6 +458,27 @@ def centre_of_mass_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp
 
 
 @wp.kernel
+def centre_of_mass_velocity_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                                   out: wp.array2d(dtype=float)):
+    """out [N, 3]: the velocity of the centre of mass of all bodies, world, m/s (MuJoCo's
+    subtree_linvel of the world): each body's mass times the velocity of its own CoM."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    v = i % m.nvariant
+    c = wp.vec3(0.0)
+    total = float(0.0)
+    for b in range(1, m.nbody):
+        cv = d.cvel[b, i]
+        r = d.xipos[b, i] - d.xorigin[m.body_root[b], i]
+        c += m.body_mass[v, b] * (wp.spatial_bottom(cv) + wp.cross(wp.spatial_top(cv), r))
+        total += m.body_mass[v, b]
+    c = c / wp.max(total, 1e-12)
+    for k in range(3):
+        out[i, k] = c[k]
+
+
+@wp.kernel
 def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
     """out [N, nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
     i = wp.tid()

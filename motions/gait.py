@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import centre_of_mass, forward_kinematics, zmp
-from ..rotations import qmul
 from .legs import JOINTS, SIDE_SIGN, leg_ik, segments
 
 DT = 0.005  # s, the plan's grid
@@ -199,19 +198,6 @@ def heel_off(ank, hip, reach, stance, toe=TOE):
         lo, hi = np.where(far, mid, lo), np.where(far, hi, mid)
     beta = np.where(stance & (np.linalg.norm(ank - hip, axis=1) > reach), hi, 0.0)
     return np.where(beta[:, None] > 0, at(beta), ank), beta
-
-
-def com_velocity(ch, q, qd, eps=1e-3):
-    """The CoM's velocity [n, 3] (m/s) of poses q [n, nq] moving at qd [n, nv] (instance i of
-    variant i % ch.num_variants), by a step of eps s along qd."""
-    q = q.copy()
-    q[:, :2] = 0.0  # about the root, so that float32 keeps the difference's digits far from the origin
-    q2 = q.copy()
-    q2[:, :3] += eps * qd[:, :3]
-    q2[:, 3:7] = qmul(q[:, 3:7], np.concatenate([np.ones((len(q), 1)), 0.5 * eps * qd[:, 3:6]], 1))
-    q2[:, 3:7] /= np.linalg.norm(q2[:, 3:7], axis=1, keepdims=True)
-    q2[:, 7:] += eps * qd[:, 6:]
-    return (centre_of_mass(ch, q2).astype(float) - centre_of_mass(ch, q)) / eps
 
 
 def corrected(ch, q0, stride, step, steps, settle=SETTLE):

@@ -30,12 +30,11 @@ from __future__ import annotations
 import numpy as np
 
 from warpanim.conditions import All, Elapsed, Support
-from warpanim.dynamics import forward_kinematics
+from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading
 
-from .gait import com_velocity
 from .legs import REACH, SIDE_SIGN, centre_of_mass, segments
 from .stand import LEGS, MID_FOOT, balanced_pelvis, legs
 
@@ -107,7 +106,9 @@ class Jump(ElementaryMovement):
         # the balance damps the root's velocity, from the touch-down the CoM's: the trunk's lean and
         # straightening in the landing move the root about the CoM (docs/motions.md, `jump`)
         landed = t >= down
-        v = np.where(landed[:, None], com_velocity(ch, q, qd)[:, :2], qd[:, :2]) if landed.any() else qd[:, :2]
+        v = qd[:, :2]
+        if landed.any():
+            v = np.where(landed[:, None], centre_of_mass_velocity(ch, q, qd)[:, :2], v)
         pelvis = balanced_pelvis(ch, x, v, var, params["kp"], params["kd"], BALANCE_AT)
         com = centre_of_mass(ch, x, var)  # the feet in the air: their middle below the capture point
         h = np.maximum(com[:, 2] - x[:, ch.body_names.index("foot_l"), 2], 0.1)

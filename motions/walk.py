@@ -89,12 +89,12 @@ from __future__ import annotations
 import numpy as np
 
 from warpanim.conditions import Elapsed, Support
-from warpanim.dynamics import forward_kinematics, set_down
+from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_down
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading, qconj, qmul, qrot
 
-from .gait import DT, SHIFT, com_velocity, corrected, rates
+from .gait import DT, SHIFT, corrected, rates
 from .legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
 
 ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
@@ -147,7 +147,8 @@ class GaitPlans:
                 part = np.array([k[2:] for k in missing[c:c + self.CHUNK]])
                 plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
                 m, G = q.shape[:2]
-                vy = com_velocity(unit, q.reshape(m * G, -1), rates(q)[0].reshape(m * G, -1))[:, 1].reshape(m, G)
+                qd = rates(q)[0].reshape(m * G, -1)
+                vy = centre_of_mass_velocity(unit, q.reshape(m * G, -1), qd)[:, 1].reshape(m, G)
                 ankle = _ankles(unit, q.reshape(m * G, -1)).reshape(m, G, 2, 4)
                 for i, key in enumerate(missing[c:c + self.CHUNK]):
                     g = int(np.ceil(plan.end[i] / DT)) + 1
@@ -259,7 +260,7 @@ class Walk(ElementaryMovement):
         state.keep("swing", swing)  # for lifted, which the scheduler asks next
         yaw = heading(q[:, 3:7])
         side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
-        vy = (com_velocity(chv, q, qd)[:, :2] * side).sum(1)
+        vy = (centre_of_mass_velocity(chv, q, qd)[:, :2] * side).sum(1)
         drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
         shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
         # m: the swing foot sideways (walk frame) toward the drift, steeper beyond RECOVER_FROM

@@ -37,10 +37,10 @@ def random_states(ch, n, rng, spread=0.6, speed=2.0):
 
 
 def mj_eval(m, q, qd=None, qdd=None, xfrc=None, tau=None):
-    """MuJoCo per instance, stacked: M, xpos, xquat (world excluded), com (of all bodies), qacc for
+    """MuJoCo per instance, stacked: M, xpos, xquat (world excluded), com and com_vel (of all bodies), qacc for
     the applied forces tau (zero if None), and qfrc_inverse where qdd is given."""
     d = mujoco.MjData(m)
-    out = {k: [] for k in ("M", "xpos", "xquat", "com", "qacc", "qfrc_inverse")}
+    out = {k: [] for k in ("M", "xpos", "xquat", "com", "com_vel", "qacc", "qfrc_inverse")}
     for i in range(len(q)):
         mujoco.mj_resetData(m, d)
         d.qpos[:] = q[i]
@@ -54,6 +54,8 @@ def mj_eval(m, q, qd=None, qdd=None, xfrc=None, tau=None):
         out["xpos"].append(d.xpos[1:].copy())
         out["xquat"].append(d.xquat[1:].copy())
         out["com"].append(d.subtree_com[0].copy())
+        mujoco.mj_subtreeVel(m, d)
+        out["com_vel"].append(d.subtree_linvel[0].copy())
         out["qacc"].append(d.qacc.copy())
         if qdd is not None:
             d.qacc[:] = qdd[i]

@@ -1,6 +1,6 @@
 """wa.dynamics against MuJoCo (float64) on the humanoid, hand-written models and random trees.
 
-Tolerances (norm-wise relative, per instance): tau and M 1e-4, qdd 2e-3, body positions 1e-5 m.
+Tolerances (norm-wise relative, per instance): tau, M and the CoM's velocity 1e-4, qdd 2e-3, body positions 1e-5 m.
 """
 
 import mujoco
@@ -104,6 +104,13 @@ def test_centre_of_mass_matches_mujoco_subtree_com(model, rng, device):
     np.testing.assert_allclose(c, mj_eval(reference_model(model), q)["com"], atol=1e-5)
 
 
+def test_centre_of_mass_velocity_matches_mujoco_subtree_linvel(model, rng, device):
+    q, qd, _ = random_states(model, N, rng)
+    v = wa.dynamics.centre_of_mass_velocity(model, q, qd, device=device)
+    assert v.shape == (N, 3)
+    assert rel_err(v, mj_eval(reference_model(model), q, qd)["com_vel"]).max() < 1e-4
+
+
 def test_external_forces_match_xfrc_applied(model, rng, device):
     q, qd, qdd = random_states(model, N, rng)
     xfrc = rng.normal(scale=20.0, size=(N, model.nbody, 6))
@@ -157,6 +164,7 @@ def test_variants_match_mujoco_with_scaled_model(name, write_mjcf, rng, device):
     q, qd, qdd = random_states(ch, 6, rng)
     tau = wa.dynamics.inverse_dynamics(ch, q, qd, qdd, device=device)
     M = wa.dynamics.mass_matrix(ch, q, device=device)
+    vcom = wa.dynamics.centre_of_mass_velocity(ch, q, qd, device=device)
     np.testing.assert_allclose(ch.strength_pos[2], 2 * 1.15 ** 3 * base.strength_pos[0], rtol=1e-6)  # s^3 x strength
     for i in range(6):
         v = i % 3
@@ -177,6 +185,7 @@ def test_variants_match_mujoco_with_scaled_model(name, write_mjcf, rng, device):
         ref = mj_eval(m, q[i:i + 1], qd[i:i + 1], qdd[i:i + 1])
         assert rel_err(tau[i:i + 1], ref["qfrc_inverse"]).max() < 1e-4
         assert rel_err(M[i:i + 1], ref["M"]).max() < 1e-4
+        assert rel_err(vcom[i:i + 1], ref["com_vel"]).max() < 1e-4
 
 
 def test_free_fall_and_momentum(device):

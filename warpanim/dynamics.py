@@ -145,6 +145,15 @@ def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
     return c.numpy()
 
 
+def centre_of_mass_velocity(ch: Character, q, qd, device=None) -> np.ndarray:
+    """The velocity [N, 3] (m/s, world) of the centre of mass of all bodies of each instance at
+    q [N, nq] moving at qd [N, nv] (MuJoCo's subtree_linvel of the world body)."""
+    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    v = b.out(3)
+    b.launch(K.centre_of_mass_velocity_kernel, b.vec("qd", qd), v)
+    return v.numpy()
+
+
 def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device=None) -> np.ndarray:
     """q [N, nq] with each instance moved vertically (its free root's z) so that its lowest
     support point is ``depth`` m below the plane z = ``ground_z``: a pose set down on the ground
