@@ -1,6 +1,6 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
-    python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,compliance]
+    python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,jump,compliance]
         [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
@@ -19,7 +19,13 @@
   push, the baseline): the share upright 3 s after the push starts, and per direction the
   largest force whose pushes all instances survive, and the largest that at least half survive;
   the share upright by body scale too (thirds of 0.85 ... 1.15: a push moves a light body more).
-* compliance: over every step of every instance of the stance and walk runs (accumulated on
+* jump: N humanoids of body scale U(0.85, 1.15), set down on the ground, the library's ``jump``
+  at its defaults from the rest pose, after 2 s and after 4 s of ``stand``, and ``jump_twice``
+  from the rest pose; each then ``stand`` for 3 s: the share upright at the end with no
+  condition failed, the share that flew (both feet off the ground for 50 ms or more per
+  jump, the pelvis 3 cm or more above its start), and the share that did both. Peer in the
+  same run: the same with the jump's balance off (its kp and kd 0).
+* compliance: over every step of every instance of the stance, walk and jump runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
   (at most 1: StrainSpd).
@@ -44,6 +50,7 @@ from warpanim.dynamics import set_down
 from warpanim.motions import library
 from warpanim.motions.gait import SHIFT
 from warpanim.motions.walk import SETTLE
+from warpanim.scheduler import DONE
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -171,6 +178,37 @@ def push(n_phase, dev, force):
     return np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)]), by_scale
 
 
+JUMP_STARTS = (("from rest", 0.0, False), ("after 2 s of stand", 2.0, False), ("after 4 s of stand", 4.0, False),
+               ("jump_twice from rest", 0.0, True))  # (label, s of stand before, two jumps)
+AFTER_JUMP_S = 3.0  # s of stand after the jump
+
+
+def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
+    """Whether each of n humanoids (body scale U(0.85, 1.15) from the seed) is upright, with no
+    condition failed, after ``before`` s of stand (0: from the rest pose), the library's jump (or
+    jump_twice; balance False: the jump's kp and kd 0) and AFTER_JUMP_S s of stand; and whether it
+    flew (both feet off the ground for 50 ms or more per jump, the pelvis 3 cm or more above its start)."""
+    lib = library()
+    ch = wa.load_character("humanoid").with_variants(body_scale=np.random.default_rng(seed).uniform(0.85, 1.15, n))
+    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
+    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    parts = ([lib["stand"]] if before else []) + [lib["jump_twice" if twice else "jump"], lib["stand"]]
+    after = "stand#2" if before else "stand"
+    params = {f"{after}.time": AFTER_JUMP_S} | ({"stand.time": before} if before else {})
+    if not balance:
+        params |= {f"{'jump_twice.jumps' if twice else 'jump'}.{k}": 0.0 for k in ("kp", "kd")}
+    sched = wa.Scheduler(sim, CompoundMovement("jump_capability", [parts]), params=params, tick=0.01)
+    feet, z0 = ch.support_group("feet"), sim.q[:, 2].copy()
+    air, top = np.zeros(n), z0.copy()
+    while sched.running.any():
+        sched.run(duration=0.01)
+        air += 0.01 * ~sim.support[:, feet].any(1)
+        top = np.maximum(top, sim.q[:, 2])
+    if comp is not None:
+        comp.see(sim)
+    return upright(sim) & (np.asarray(sched.status) == DONE), (air >= 0.05 * (1 + twice)) & (top - z0 >= 0.03)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", default=None)
@@ -178,7 +216,7 @@ def main(argv=None):
     p.add_argument("--stance-s", type=int, default=60)
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
-    p.add_argument("--only", default="stance,walk,push,compliance")
+    p.add_argument("--only", default="stance,walk,push,jump,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--no-results", action="store_true")
@@ -241,6 +279,17 @@ def main(argv=None):
                   "|---" * (len(bins) + 1) + "|"]
         lines += [f"| {f:g} | " + " | ".join(f"{100 * b:.1f} %" for b in r[1]) + " |" for f, r in runs.items()]
         plots["push"] = shares[TARGET_N]
+    if "jump" in only:
+        lines += ["", f"Jumps, {n:,} humanoids of body scale U(0.85, 1.15), the library's `jump` at its defaults, then "
+                  f"`stand` {AFTER_JUMP_S:g} s: share upright at the end (no condition failed), and share that flew "
+                  "(both feet off the ground 50 ms or more per jump, the pelvis 3 cm or more above its start), and both:", "",
+                  "| start | controller | upright | flew | flew and upright |", "|---|---|---|---|---|"]
+        for label, before, twice in JUMP_STARTS:
+            for name, balance in (("`jump` (balance feedback)", True), ("`jump`, balance off: kp = kd = 0 (peer)", False)):
+                ok, flew = jump(n, dev, before, twice, balance, comp if balance else None)
+                lines.append(f"| {label} | {name} | {100 * ok.mean():.1f} % | {100 * flew.mean():.1f} % | "
+                             f"{100 * (ok & flew).mean():.1f} % |")
+                print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "
                   f"(up to {comp.steps:,} instance-steps; a failed instance stops): highest "
