@@ -1,6 +1,7 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,jump,compliance]
+        [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700]  (parts of the runs, as for a device call each)
         [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
@@ -216,6 +217,7 @@ def main(argv=None):
     p.add_argument("--stance-s", type=int, default=60)
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
+    p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="push forces, N (for 0.2 s)")
     p.add_argument("--only", default="stance,walk,push,jump,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
@@ -257,7 +259,8 @@ def main(argv=None):
         lines += ["", "Arrived by speed, made similar to body scale 1 (stride / 2 / step / sqrt(scale)): " + walk_by + "."]
     if "push" in only:
         per = max(1, n // (DIRECTIONS * PHASES))
-        runs = {f: push(per, dev, f) for f in FORCES}
+        forces = [float(x) for x in args.forces.split(",")]
+        runs = {f: push(per, dev, f) for f in forces}
         shares = {f: r[0] for f, r in runs.items()}
         lines += ["", f"Pushes of 0.2 s at the torso during the walk ({DIRECTIONS} directions x {PHASES} phases x {per} "
                   "variants each); share upright 3 s after the push began:", "",
@@ -267,7 +270,7 @@ def main(argv=None):
             lines.append(f"| {f:g} | " + " | ".join(f"{100 * r.mean():.0f} %" for r in s) + f" | {100 * s.mean():.1f} % |")
         for label, ok in (("every instance survives", lambda s: s.min() == 1.0),
                           ("at least half survive", lambda s: s.mean() >= 0.5)):
-            most = [max([f for f in FORCES if ok(shares[f][i])] or [float("nan")]) for i in range(DIRECTIONS)]
+            most = [max([f for f in forces if ok(shares[f][i])] or [float("nan")]) for i in range(DIRECTIONS)]
             lines += ["", f"Largest force x {PUSH_S:g} s (its impulse) that {label}, per direction: "
                       + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + ("none (not even 0 N)" if np.isnan(m) else
                                   f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
@@ -278,7 +281,8 @@ def main(argv=None):
                   "", "| force (N) | " + " | ".join(f"scale {lo:g} to {hi:g}" for lo, hi in bins) + " |",
                   "|---" * (len(bins) + 1) + "|"]
         lines += [f"| {f:g} | " + " | ".join(f"{100 * b:.1f} %" for b in r[1]) + " |" for f, r in runs.items()]
-        plots["push"] = shares[TARGET_N]
+        if TARGET_N in shares:
+            plots["push"] = shares[TARGET_N]
     if "jump" in only:
         lines += ["", f"Jumps, {n:,} humanoids of body scale U(0.85, 1.15), the library's `jump` at its defaults, then "
                   f"`stand` {AFTER_JUMP_S:g} s: share upright at the end (no condition failed), and share that flew "
