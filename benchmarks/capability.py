@@ -221,6 +221,7 @@ def main(argv=None):
     p.add_argument("--only", default="stance,walk,push,jump,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
+    p.add_argument("--no-peer", action="store_true", help="leave the walk's peer out (a device call's time)")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     CONTACT.implicit_damping = not args.explicit_contact
@@ -246,7 +247,7 @@ def main(argv=None):
                   "step U(0.45, 0.65) s, body scale U(0.85, 1.15)): ", "",
                   "| controller | arrived | median distance (m) | 10th percentile (m) | least (m) |", "|---|---|---|---|---|"]
         for label, keys_only in (("library `walk_steps` (walk with feedback, then stand)", False),
-                                 ("key-only gait: walk_start, walk_cycle, walk_stop (peer)", True)):
+                                 ("key-only gait: walk_start, walk_cycle, walk_stop (peer)", True))[:2 - args.no_peer]:
             arrived, best, speed = walk(n, dev, args.distance, None if keys_only else comp, keys_only)
             lines.append(f"| {label} | {100 * arrived.mean():.1f} % | {np.median(best):.2f} | "
                          f"{np.percentile(best, 10):.2f} | {best.min():.2f} |")
