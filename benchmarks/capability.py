@@ -1,7 +1,8 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,jump,compliance]
-        [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700]  (parts of the runs, as for a device call each)
+        [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--no-peer]  (parts of the runs, as for a device
+        call each: the walk without its peer took 351 s on an H200)
         [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
