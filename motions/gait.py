@@ -186,18 +186,21 @@ def rates(q):
 
 def heel_off(ank, hip, reach, stance, toe=TOE):
     """Stance ankles [n, 3] farther than reach (m) from their hips [n, 3] raised by rolling the
-    foot about its toe edge: (ankles, heel-up angles beta [n] rad), by bisection on beta."""
+    foot about its toe edge: (ankles, heel-up angles beta [n] rad, at most 1), the least roll
+    that brings the ankle within reach. The ankle turns on a circle about the edge, so its
+    squared distance from the hip is that of the edge plus toe's, plus 2 (A cos beta + B sin
+    beta): closed form."""
     edge = ank + [toe[0], 0.0, -toe[1]]
-
-    def at(b):
-        return edge + np.stack([-toe[0] * np.cos(b) + toe[1] * np.sin(b), 0 * b, toe[1] * np.cos(b) + toe[0] * np.sin(b)], 1)
-    lo, hi = np.zeros(len(ank)), np.ones(len(ank))
-    for _ in range(14):  # to 6e-5 rad
-        mid = 0.5 * (lo + hi)
-        far = np.linalg.norm(at(mid) - hip, axis=1) > reach
-        lo, hi = np.where(far, mid, lo), np.where(far, hi, mid)
-    beta = np.where(stance & (np.linalg.norm(ank - hip, axis=1) > reach), hi, 0.0)
-    return np.where(beta[:, None] > 0, at(beta), ank), beta
+    d = edge - hip
+    a, b = toe[1] * d[:, 2] - toe[0] * d[:, 0], toe[1] * d[:, 0] + toe[0] * d[:, 2]
+    c, r = 0.5 * (reach ** 2 - (d * d).sum(1) - toe @ toe), np.hypot(a, b)
+    # within reach again where A cos beta + B sin beta falls to c: beta - atan2(B, A) = acos(c / r)
+    first = np.arctan2(b, a) + np.arccos(np.clip(c / np.maximum(r, 1e-12), -1.0, 1.0))
+    far = stance & (np.linalg.norm(ank - hip, axis=1) > reach)
+    beta = np.where(far, np.where(np.abs(c) <= r, np.clip(first, 0.0, 1.0), 1.0), 0.0)
+    at = edge + np.stack([toe[1] * np.sin(beta) - toe[0] * np.cos(beta), 0 * beta,
+                          toe[1] * np.cos(beta) + toe[0] * np.sin(beta)], 1)
+    return np.where(beta[:, None] > 0, at, ank), beta
 
 
 def corrected(ch, q0, stride, step, steps, settle=SETTLE):
