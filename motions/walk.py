@@ -7,9 +7,10 @@ instance's scale, times stretched by sqrt(s); so the standing and shifting befor
 step and the end after the last take sqrt(s) times their nominal time (within 0.15 s for
 s in 0.85 ... 1.15). Plans are made many at once and cached per gait (stride / s and
 step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. Each gait planned costs about
-0.25 s of planning on one CPU core and keeps about 0.35 MB (its rows and their stacked copy) for
-as long as the library is loaded; a sweep over many thousand distinct gaits should round its
-strides and step times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
+0.19 s of planning on one CPU core (most of it in Warp's kernels, which run on the GPU where
+there is one) and keeps about 0.35 MB (its rows and their stacked copy) for as long as the
+library is loaded; a sweep over many thousand distinct gaits should round its strides and step
+times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
 left and right) and repeats the plan's cycle, steps 4 and 5, where the pendulum's start has
 died out (the poses of steps 2-3 and 4-5 differ by at most 0.016 rad), before its last four
 steps.
