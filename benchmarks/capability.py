@@ -248,7 +248,9 @@ def main(argv=None):
                   "step U(0.45, 0.65) s, body scale U(0.85, 1.15)): ", "",
                   "| controller | arrived | median distance (m) | 10th percentile (m) | least (m) |", "|---|---|---|---|---|"]
         for label, keys_only in (("library `walk_steps` (walk with feedback, then stand)", False),
-                                 ("key-only gait: walk_start, walk_cycle, walk_stop (peer)", True))[:2 - args.no_peer]:
+                                 ("key-only gait: walk_start, walk_cycle, walk_stop (peer)", True)):
+            if keys_only and args.no_peer:
+                continue
             arrived, best, speed = walk(n, dev, args.distance, None if keys_only else comp, keys_only)
             lines.append(f"| {label} | {100 * arrived.mean():.1f} % | {np.median(best):.2f} | "
                          f"{np.percentile(best, 10):.2f} | {best.min():.2f} |")
