@@ -27,7 +27,7 @@
   condition failed, the share that flew (both feet off the ground for 50 ms or more per
   jump, the pelvis 3 cm or more above its start), and the share that did both. Peer in the
   same run: the same with the jump's balance off (its kp and kd 0).
-* compliance: over every step of every instance of the stance, walk and jump runs (accumulated on
+* compliance: over every step of every instance of the stance, walk, push and jump runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
   (at most 1: StrainSpd).
@@ -161,12 +161,12 @@ def walk(n, dev, distance, comp=None, keys_only=False):
     return arrived, best, stride / 2 / step / np.sqrt(scale)
 
 
-def push(n_phase, dev, force):
+def push(n_phase, dev, force, comp=None):
     """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
     (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5); and the share
     upright [len(SCALE_BINS) - 1] by body scale."""
     n = DIRECTIONS * PHASES * n_phase
-    sim, sched, (_, step, scale) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12))
+    sim, sched, (_, step, scale) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12), outcomes=comp is not None)
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
     ph = np.tile(np.repeat(np.arange(PHASES), n_phase), DIRECTIONS)
     ang = 2 * np.pi * d / DIRECTIONS
@@ -174,6 +174,8 @@ def push(n_phase, dev, force):
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     sched.run(duration=float(start.max() + AFTER_S))
+    if comp is not None:
+        comp.see(sim)
     ok = upright(sim)
     third = np.digitize(scale, SCALE_BINS[1:-1])
     by_scale = [ok[third == k].mean() for k in range(len(SCALE_BINS) - 1)]
@@ -264,7 +266,7 @@ def main(argv=None):
     if "push" in only:
         per = max(1, n // (DIRECTIONS * PHASES))
         forces = [float(x) for x in args.forces.split(",")]
-        runs = {f: push(per, dev, f) for f in forces}
+        runs = {f: push(per, dev, f, comp) for f in forces}
         shares = {f: r[0] for f, r in runs.items()}
         lines += ["", f"Pushes of 0.2 s at the torso during the walk ({DIRECTIONS} directions x {PHASES} phases x {per} "
                   "variants each); share upright 3 s after the push began:", "",
@@ -276,7 +278,7 @@ def main(argv=None):
                           ("at least half survive", lambda s: s.mean() >= 0.5)):
             most = [max([f for f in forces if ok(shares[f][i])] or [float("nan")]) for i in range(DIRECTIONS)]
             lines += ["", f"Largest force x {PUSH_S:g} s (its impulse) that {label}, per direction: "
-                      + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + ("none (not even 0 N)" if np.isnan(m) else
+                      + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + (f"none (not even {min(forces):g} N)" if np.isnan(m) else
                                   f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
         bins, mass = list(zip(SCALE_BINS, SCALE_BINS[1:])), float(ch.body_mass.sum())
         dv = ", ".join(f"{TARGET_N * PUSH_S / (mass * s**3):.2g} m/s at scale {s:g}" for s in (SCALE_BINS[0], 1.0, SCALE_BINS[-1]))
