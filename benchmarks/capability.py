@@ -2,7 +2,8 @@
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,jump,compliance]
         [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--no-peer]  (parts of the runs, as for a device
-        call each: the walk without its peer took 351 s on an H200)
+        call each; on an H200 the stance at one sigma took 141 to 216 s, the walk without its peer 351 s, the
+        pushes at four forces 106 to 148 s, the jumps 310 s; on an H100 the walk with its peer 399 s)
         [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
