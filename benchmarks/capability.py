@@ -21,7 +21,10 @@
   the torso's CoM, 8 directions x 4 gait phases x forces 0 ... 700 N (0 N: the walk without a
   push, the baseline): the share upright 3 s after the push starts, and per direction the
   largest force whose pushes all instances survive, and the largest that at least half survive;
-  the share upright by body scale too (thirds of 0.85 ... 1.15: a push moves a light body more).
+  the share upright by body scale too (thirds of 0.85 ... 1.15: a push moves a light body more);
+  and where each push left the body at its end: the capture point's place from the stance
+  ankle and the CoM's speed (medians per direction), against the sole and the leg that must
+  catch it.
 * jump: N humanoids of body scale U(0.85, 1.15), set down on the ground, the library's ``jump``
   at its defaults from the rest pose, after 2 s and after 4 s of ``stand``, and ``jump_twice``
   from the rest pose; each then ``stand`` for 3 s: the share upright at the end with no
@@ -49,9 +52,10 @@ import warp as wp
 import warpanim as wa
 from warpanim._warp import resolve_device
 from warpanim.compound import CompoundMovement
-from warpanim.dynamics import set_down
+from warpanim.dynamics import centre_of_mass, centre_of_mass_velocity, forward_kinematics, set_down
 from warpanim.motions import library
 from warpanim.motions.gait import SHIFT
+from warpanim.motions.legs import segments
 from warpanim.motions.walk import SETTLE
 from warpanim.scheduler import DONE
 
@@ -64,6 +68,7 @@ PHASES = 4
 FORCES = (0.0, 25.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 TARGET_N = 350.0  # N: the issue's push (SIMBICON's published figure), plotted and made an example of
 PUSH_S, AFTER_S = 0.2, 3.0
+TICK = 0.01  # s: the scheduler's tick in every run
 SCALE_BINS = (0.85, 0.95, 1.05, 1.15)  # body scales of the push survival by scale (the walks' range in thirds)
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
@@ -105,7 +110,7 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     for k, name in enumerate(ch.dof_names[6:], 6):
         if not feedback or name not in stand.dofs:
             sim.set_keys(name, [0.5], np.full((n, 1), rest[ch.jnt_qposadr[ch.dof_jnt[k]]]))
-    sched = wa.Scheduler(sim, stand, params={"time": float(seconds)}, tick=0.01) if feedback else None
+    sched = wa.Scheduler(sim, stand, params={"time": float(seconds)}, tick=TICK) if feedback else None
     share, t0 = [], time.perf_counter()
     for s in range(int(seconds)):
         sched.run(duration=1.0) if sched else sim.step(int(round(1.0 / sim.dt)))
@@ -118,7 +123,7 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     return np.array(share)
 
 
-def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False, tick=0.01):
+def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False, tick=TICK):
     """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed),
     set down on the ground, walking ``steps(stride)`` steps: the library's walk_steps (walk, then
     stand), or (keys_only) its key-only gait movements: walk_start, walk_cycle repeated, walk_stop;
@@ -164,8 +169,11 @@ def walk(n, dev, distance, comp=None, keys_only=False):
 
 def push(n_phase, dev, force, comp=None):
     """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
-    (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5); and the share
-    upright [len(SCALE_BINS) - 1] by body scale."""
+    (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5); the share
+    upright [len(SCALE_BINS) - 1] by body scale; and where each push left the body, at its end
+    (capture(); for 0 N at the time it would have ended) [DIRECTIONS, 3]: the medians of
+    the capture point's lead on the stance ankle and its distance beyond that ankle toward the
+    stance foot's side (m), and the CoM's speed (m/s), all made similar to body scale 1."""
     n = DIRECTIONS * PHASES * n_phase
     sim, sched, (_, step, scale) = walk_setup(n, dev, lambda stride: np.full(len(stride), 12), outcomes=comp is not None)
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
@@ -174,13 +182,37 @@ def push(n_phase, dev, force, comp=None):
     start = WALK_T0 * np.sqrt(scale) + (4 + 2 * ph / PHASES) * step  # the walk's start takes sqrt(scale) times WALK_T0
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
-    sched.run(duration=float(start.max() + AFTER_S))
+    ended, left = np.full((n, 3), np.nan), start + PUSH_S
+    sched.run(duration=float(left.min()))
+    while np.isnan(ended[:, 0]).any():  # each push's end, to the scheduler's tick
+        now = np.isnan(ended[:, 0]) & (sim.time >= left - 1e-9)
+        if now.any():
+            ended[now] = capture(sim, scale)[now]
+        else:
+            sched.run(duration=TICK)
+    sched.run(duration=float(start.max() + AFTER_S - sim.time))
     if comp is not None:
         comp.see(sim)
     ok = upright(sim)
     third = np.digitize(scale, SCALE_BINS[1:-1])
     by_scale = [ok[third == k].mean() for k in range(len(SCALE_BINS) - 1)]
-    return np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)]), by_scale
+    return (np.array([[ok[(d == i) & (ph == j)].mean() for j in range(PHASES)] for i in range(DIRECTIONS)]), by_scale,
+            np.array([np.median(ended[d == i], 0) for i in range(DIRECTIONS)]))
+
+
+def capture(sim, scale):
+    """Where each walker is [n, 3]: its capture point (the CoM plus its velocity over omega =
+    sqrt(g / CoM height), on the ground) ahead of the stance ankle (the lower one) along +x and
+    beyond it toward the stance foot's side, over the body scale ``scale`` [n] (m at scale 1),
+    and its CoM's speed over sqrt(scale) (m/s at scale 1)."""
+    ch, q, qd = sim.ch, sim.q.astype(float), sim.qd.astype(float)
+    com, v = centre_of_mass(ch, q).astype(float), centre_of_mass_velocity(ch, q, qd).astype(float)
+    point = com[:, :2] + v[:, :2] / np.sqrt(9.81 / com[:, 2:3])
+    feet = forward_kinematics(ch, q).astype(float)[:, [ch.body_names.index(f"foot_{s}") for s in "lr"], :3]
+    right = feet[:, 1, 2] < feet[:, 0, 2]
+    rel = point - feet[np.arange(len(q)), right.astype(int), :2]
+    return np.stack([rel[:, 0] / scale, np.where(right, -1.0, 1.0) * rel[:, 1] / scale,
+                     np.hypot(v[:, 0], v[:, 1]) / np.sqrt(scale)], 1)
 
 
 JUMP_STARTS = (("from rest", 0.0, False), ("after 2 s of stand", 2.0, False), ("after 4 s of stand", 4.0, False),
@@ -202,12 +234,12 @@ def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
     params = {f"{after}.time": AFTER_JUMP_S} | ({"stand.time": before} if before else {})
     if not balance:
         params |= {f"{'jump_twice.jumps' if twice else 'jump'}.{k}": 0.0 for k in ("kp", "kd")}
-    sched = wa.Scheduler(sim, CompoundMovement("jump_capability", [parts]), params=params, tick=0.01)
+    sched = wa.Scheduler(sim, CompoundMovement("jump_capability", [parts]), params=params, tick=TICK)
     feet, z0 = ch.support_group("feet"), sim.q[:, 2].copy()
     air, top = np.zeros(n), z0.copy()
     while sched.running.any():
-        sched.run(duration=0.01)
-        air += 0.01 * ~sim.support[:, feet].any(1)
+        sched.run(duration=TICK)
+        air += TICK * ~sim.support[:, feet].any(1)
         top = np.maximum(top, sim.q[:, 2])
     if comp is not None:
         comp.see(sim)
@@ -282,12 +314,23 @@ def main(argv=None):
                       + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + (f"none (not even {min(forces):g} N)" if np.isnan(m) else
                                   f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
         bins, mass = list(zip(SCALE_BINS, SCALE_BINS[1:])), float(ch.body_mass.sum())
+        l1, l2, _ = segments(ch, np.zeros(1, int))
+        sole = ch.support_pos[0][ch.support_body == ch.body_names.index("foot_l") + 1]  # m, in the foot's frame
         dv = ", ".join(f"{TARGET_N * PUSH_S / (mass * s**3):.2g} m/s at scale {s:g}" for s in (SCALE_BINS[0], 1.0, SCALE_BINS[-1]))
         lines += ["", f"By body scale (a push moves a light body more: the mass is {mass:g} kg x scale^3, so {TARGET_N:g} N x "
                   f"{PUSH_S:g} s, {TARGET_N * PUSH_S:g} N s, changes the centre of mass' velocity by {dv}):",
                   "", "| force (N) | " + " | ".join(f"scale {lo:g} to {hi:g}" for lo, hi in bins) + " |",
                   "|---" * (len(bins) + 1) + "|"]
         lines += [f"| {f:g} | " + " | ".join(f"{100 * b:.1f} %" for b in r[1]) + " |" for f, r in runs.items()]
+        lines += ["", "Where each push left the body, at its end (at 0 N, when it would have ended): the capture point "
+                  "(the CoM plus its velocity over sqrt(g / CoM height)) ahead of the stance ankle / beyond it toward the "
+                  "stance foot's side, m, and the CoM's speed, m/s; medians per direction, made similar to body scale 1 "
+                  f"(lengths / scale, speeds / sqrt(scale); the leg is {float(l1[0] + l2[0]):.2f} m long from hip to ankle, "
+                  f"the sole reaches {sole[:, 0].max():.2f} m ahead of the ankle, {-sole[:, 0].min():.2f} m behind it and "
+                  f"{np.abs(sole[:, 1]).max():.2f} m to its side):", "",
+                  "| force (N) | " + " | ".join(f"{int(round(360 * i / DIRECTIONS))} deg" for i in range(DIRECTIONS)) + " |",
+                  "|---" * (DIRECTIONS + 1) + "|"]
+        lines += [f"| {f:g} | " + " | ".join(f"{a:+.2f} / {b:+.2f}, {c:.2f}" for a, b, c in r[2]) + " |" for f, r in runs.items()]
         if TARGET_N in shares:
             plots["push"] = shares[TARGET_N]
     if "jump" in only:
