@@ -183,8 +183,10 @@ def push(n_phase, dev, force, comp=None):
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     ended, left = np.full((n, 3), np.nan), start + PUSH_S
-    sched.run(duration=float(left.min()))
-    while np.isnan(ended[:, 0]).any():  # each push's end, to the scheduler's tick
+    # each push's end, to the scheduler's tick: run in whole ticks, as one run would tick (a tick
+    # off that grid changes the runs)
+    sched.run(duration=TICK * np.floor(left.min() / TICK))
+    while np.isnan(ended[:, 0]).any():
         now = np.isnan(ended[:, 0]) & (sim.time >= left - 1e-9)
         if now.any():
             ended[now] = capture(sim, scale)[now]
