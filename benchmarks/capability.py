@@ -182,14 +182,14 @@ def push(n_phase, dev, force, comp=None):
     start = WALK_T0 * np.sqrt(scale) + (4 + 2 * ph / PHASES) * step  # the walk's start takes sqrt(scale) times WALK_T0
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
-    ended, left = np.full((n, 3), np.nan), start + PUSH_S
+    ended, seen, left = np.full((n, 3), np.nan), np.zeros(n, bool), start + PUSH_S
     # each push's end, to the scheduler's tick: run in whole ticks, as one run would tick (a tick
     # off that grid changes the runs)
     sched.run(duration=TICK * np.floor(left.min() / TICK))
-    while np.isnan(ended[:, 0]).any():
-        now = np.isnan(ended[:, 0]) & (sim.time >= left - 1e-9)
+    while not seen.all():
+        now = ~seen & (sim.time >= left - 1e-9)
         if now.any():
-            ended[now] = capture(sim, scale)[now]
+            ended[now], seen[now] = capture(sim, scale)[now], True
         else:
             sched.run(duration=TICK)
     sched.run(duration=float(start.max() + AFTER_S - sim.time))
