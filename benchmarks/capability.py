@@ -54,7 +54,7 @@ from warpanim._warp import resolve_device
 from warpanim.compound import CompoundMovement
 from warpanim.dynamics import centre_of_mass, centre_of_mass_velocity, forward_kinematics, set_down
 from warpanim.motions import library
-from warpanim.motions.gait import SHIFT
+from warpanim.motions.gait import G, SHIFT
 from warpanim.motions.legs import segments
 from warpanim.motions.walk import SETTLE
 from warpanim.scheduler import DONE
@@ -209,7 +209,7 @@ def capture(sim, scale):
     and its CoM's speed over sqrt(scale) (m/s at scale 1)."""
     ch, q, qd = sim.ch, sim.q.astype(float), sim.qd.astype(float)
     com, v = centre_of_mass(ch, q).astype(float), centre_of_mass_velocity(ch, q, qd).astype(float)
-    point = com[:, :2] + v[:, :2] / np.sqrt(9.81 / com[:, 2:3])
+    point = com[:, :2] + v[:, :2] / np.sqrt(G / com[:, 2:3])
     feet = forward_kinematics(ch, q).astype(float)[:, [ch.body_names.index(f"foot_{s}") for s in "lr"], :3]
     right = feet[:, 1, 2] < feet[:, 0, 2]
     rel = point - feet[np.arange(len(q)), right.astype(int), :2]
@@ -303,17 +303,17 @@ def main(argv=None):
         forces = [float(x) for x in args.forces.split(",")]
         runs = {f: push(per, dev, f, comp) for f in forces}
         shares = {f: r[0] for f, r in runs.items()}
+        heads = [f"{int(round(360 * i / DIRECTIONS))} deg" for i in range(DIRECTIONS)]
         lines += ["", f"Pushes of 0.2 s at the torso during the walk ({DIRECTIONS} directions x {PHASES} phases x {per} "
                   "variants each); share upright 3 s after the push began:", "",
-                  "| force (N) | " + " | ".join(f"{int(round(360 * i / DIRECTIONS))} deg" for i in range(DIRECTIONS))
-                  + " | all |", "|---" * (DIRECTIONS + 2) + "|"]
+                  "| force (N) | " + " | ".join(heads) + " | all |", "|---" * (DIRECTIONS + 2) + "|"]
         for f, s in shares.items():
             lines.append(f"| {f:g} | " + " | ".join(f"{100 * r.mean():.0f} %" for r in s) + f" | {100 * s.mean():.1f} % |")
         for label, ok in (("every instance survives", lambda s: s.min() == 1.0),
                           ("at least half survive", lambda s: s.mean() >= 0.5)):
             most = [max([f for f in forces if ok(shares[f][i])] or [float("nan")]) for i in range(DIRECTIONS)]
             lines += ["", f"Largest force x {PUSH_S:g} s (its impulse) that {label}, per direction: "
-                      + ", ".join(f"{int(round(360 * i / DIRECTIONS))} deg " + (f"none (not even {min(forces):g} N)" if np.isnan(m) else
+                      + ", ".join(f"{heads[i]} " + (f"none (not even {min(forces):g} N)" if np.isnan(m) else
                                   f"{m:g} N ({m * PUSH_S:g} N s)") for i, m in enumerate(most))]
         bins, mass = list(zip(SCALE_BINS, SCALE_BINS[1:])), float(ch.body_mass.sum())
         l1, l2, _ = segments(ch, np.zeros(1, int))
@@ -330,7 +330,7 @@ def main(argv=None):
                   f"(lengths / scale, speeds / sqrt(scale); the leg is {float(l1[0] + l2[0]):.2f} m long from hip to ankle, "
                   f"the sole reaches {sole[:, 0].max():.2f} m ahead of the ankle, {-sole[:, 0].min():.2f} m behind it and "
                   f"{np.abs(sole[:, 1]).max():.2f} m to its side):", "",
-                  "| force (N) | " + " | ".join(f"{int(round(360 * i / DIRECTIONS))} deg" for i in range(DIRECTIONS)) + " |",
+                  "| force (N) | " + " | ".join(heads) + " |",
                   "|---" * (DIRECTIONS + 1) + "|"]
         lines += [f"| {f:g} | " + " | ".join(f"{a:+.2f} / {b:+.2f}, {c:.2f}" for a, b, c in r[2]) + " |" for f, r in runs.items()]
         if TARGET_N in shares:
