@@ -6,11 +6,13 @@ gait made similar to it (stride / s, step / sqrt(s) for body scale s) and played
 instance's scale, times stretched by sqrt(s); so the standing and shifting before the first
 step and the end after the last take sqrt(s) times their nominal time (within 0.15 s for
 s in 0.85 ... 1.15). Plans are made many at once and cached per gait (stride / s and
-step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. Each gait planned costs about
-0.19 s of planning on one CPU core (most of it in Warp's kernels, which run on the GPU where
-there is one) and keeps about 0.35 MB (its rows and their stacked copy) for as long as the
-library is loaded; a sweep over many thousand distinct gaits should round its strides and step
-times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
+step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. The gaits missing are planned
+in threads, each a share of them (GaitPlans.WORKERS, as many as the process has CPUs; the plans
+are the same to the last bit however they are shared out). Each gait costs about 0.17 s of one
+CPU core (Warp's kernels on the CPU and numpy; on a GPU the kernels are the small part) and
+keeps about 0.35 MB (its rows and their stacked copy) for as long as the library is loaded; a
+sweep over many thousand distinct gaits should round its strides and step times
+(benchmarks/plan.py measures the planning). A walk of more than PLANNED steps plans PLANNED (or one more, to keep
 left and right) and repeats the plan's cycle, steps 4 and 5, where the pendulum's start has
 died out (the poses of steps 2-3 and 4-5 differ by at most 0.016 rad), before its last four
 steps.
@@ -87,6 +89,9 @@ with the lateral feedback alone: benchmarks/walk_plan.py --variants.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from warpanim.conditions import Elapsed, Support
@@ -128,7 +133,8 @@ class GaitPlans:
     lengths / s, times / sqrt(s); at equal density the dynamics of a body scaled by s is that of
     the body at scale 1 on those scales), so their times and velocities are at scale 1."""
 
-    CHUNK = 64  # plans made at once (memory: about 9 MB per plan)
+    CHUNK = 64  # plans in memory at once, over all workers (about 9 MB per plan)
+    WORKERS = None  # threads planning at once; None: as many as this process has CPUs
 
     def __init__(self):
         self.index, self.rows = {}, []
@@ -139,25 +145,20 @@ class GaitPlans:
         s = np.asarray(ch.body_scale, float)[np.arange(len(stride)) % ch.num_variants]
         keys = [(ch.source, ch.name, round(float(a), 4), round(float(b), 4), int(c))
                 for a, b, c in zip(np.asarray(stride) / s, np.asarray(step) / np.sqrt(s), steps)]
-        missing = sorted({k for k in keys if k not in self.index})
+        # similar durations planned together pad less; a plan does not depend on the others made with it
+        missing = sorted({k for k in keys if k not in self.index}, key=lambda k: (k[3] * k[4], k))
         if missing:
             unit = ch.unscaled()  # at scale 1 (as loaded, not variant 0 scaled back)
             q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
             cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
-            for c in range(0, len(missing), self.CHUNK):
-                part = np.array([k[2:] for k in missing[c:c + self.CHUNK]])
-                plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
-                m, G = q.shape[:2]
-                qd = rates(q)[0].reshape(m * G, -1)
-                vy = centre_of_mass_velocity(unit, q.reshape(m * G, -1), qd)[:, 1].reshape(m, G)
-                ankle = _ankles(unit, q.reshape(m * G, -1)).reshape(m, G, 2, 4)
-                for i, key in enumerate(missing[c:c + self.CHUNK]):
-                    g = int(np.ceil(plan.end[i] / DT)) + 1
-                    self.index[key] = len(self.rows)
-                    self.rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32),
-                                      (plan.com[i, :g, 0] - plan.com[i, 0, 0]).astype(np.float32), plan.t0,
-                                      plan.T[i], plan.Tss[i], plan.N[i], key[2] / 2,
-                                      plan.feet[i, :2, 0].mean() - plan.com[i, 0, 0], ankle[i, :g].astype(np.float32)))
+            workers = min(self.WORKERS or _cpus(), len(missing))
+            size = max(1, min(-(-len(missing) // workers), self.CHUNK // workers))
+            parts = [missing[c:c + size] for c in range(0, len(missing), size)]
+            with ThreadPoolExecutor(workers) as pool:  # numpy and Warp's launches release the GIL
+                for part, rows in zip(parts, pool.map(lambda p: _plan_rows(unit, q0, cols, p), parts)):
+                    for key, row in zip(part, rows):
+                        self.index[key] = len(self.rows)
+                        self.rows.append(row)
             G = max(len(r[0]) for r in self.rows)
             pad = lambda a: np.concatenate([a, np.repeat(a[-1:], G - len(a), 0)])  # noqa: E731
             self.Q = np.stack([pad(r[0]) for r in self.rows])
@@ -168,6 +169,31 @@ class GaitPlans:
             self.len = np.array([len(r[0]) for r in self.rows])
             self.ankle = np.stack([pad(r[9]) for r in self.rows])
         return np.array([self.index[k] for k in keys], int)
+
+
+def _cpus():
+    """The CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _plan_rows(unit, q0, cols, keys):
+    """GaitPlans' rows for ``keys`` (ch.source, ch.name, stride, step, steps at scale 1), planned
+    together for the character ``unit`` at scale 1 standing at q0 [nq]; cols: the qpos columns of
+    DOFS."""
+    part = np.array([k[2:] for k in keys])
+    plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
+    m, G = q.shape[:2]
+    qd = rates(q)[0].reshape(m * G, -1)
+    vy = centre_of_mass_velocity(unit, q.reshape(m * G, -1), qd)[:, 1].reshape(m, G)
+    ankle = _ankles(unit, q.reshape(m * G, -1)).reshape(m, G, 2, 4)
+    rows = []
+    for i, key in enumerate(keys):
+        g = int(np.ceil(plan.end[i] / DT)) + 1
+        rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32),
+                     (plan.com[i, :g, 0] - plan.com[i, 0, 0]).astype(np.float32), plan.t0, plan.T[i],
+                     plan.Tss[i], plan.N[i], key[2] / 2, plan.feet[i, :2, 0].mean() - plan.com[i, 0, 0],
+                     ankle[i, :g].astype(np.float32)))
+    return rows
 
 
 def planned_steps(steps):

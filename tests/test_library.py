@@ -330,20 +330,24 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
 
 def test_a_walks_plan_does_not_depend_on_the_plans_or_variants_made_with_it(ch):
     """Plans are made many at once on one time grid, as long as the longest plan, for the
-    character at body scale 1; a gait's plan is the same, to the last bit, whether it is made
-    alone or beside longer ones, for a crowd whose first variant is scaled. Before, the finite
-    differences at the grid's end differed, and their ZMP error reached 1 mrad into the poses by
-    the pendulum's correction; and the plan was made for the first variant scaled back by 1 / s,
-    off by float32's last bits: either way one variant's walk changed with the crowd's."""
+    character at body scale 1, in threads that each make a share of them; a gait's plan is the
+    same, to the last bit, whether it is made alone, beside longer ones or in threads, for a
+    crowd whose first variant is scaled. Before, the finite differences at the grid's end
+    differed, and their ZMP error reached 1 mrad into the poses by the pendulum's correction;
+    and the plan was made for the first variant scaled back by 1 / s, off by float32's last
+    bits: either way one variant's walk changed with the crowd's."""
     from warpanim.motions.walk import GaitPlans
-    alone, crowd = GaitPlans(), GaitPlans()
+    alone, crowd, threaded = GaitPlans(), GaitPlans(), GaitPlans()
+    crowd.WORKERS, threaded.WORKERS = 1, 3  # all on one grid; one plan per thread
     a = alone.get(ch, np.array([0.7]), np.array([0.55]), np.array([10]))[0]
     scaled = ch.with_variants(body_scale=np.array([1.13, 0.9, 1.0]))
     assert scaled.unscaled() is ch and scaled.variant(2).unscaled() is ch
-    b = crowd.get(scaled, np.array([0.45, 0.75, 0.7]), np.array([0.65, 0.45, 0.55]), np.array([11, 10, 10]))[2]
-    assert alone.len[a] == crowd.len[b]
-    for k in ("Q", "vy", "cx"):
-        np.testing.assert_array_equal(getattr(alone, k)[a, :alone.len[a]], getattr(crowd, k)[b, :crowd.len[b]])
+    gaits = np.array([0.45, 0.75, 0.7]), np.array([0.65, 0.45, 0.55]), np.array([11, 10, 10])
+    for plans in (crowd, threaded):
+        b = plans.get(scaled, *gaits)[2]
+        assert alone.len[a] == plans.len[b]
+        for k in ("Q", "vy", "cx", "ankle"):
+            np.testing.assert_array_equal(getattr(alone, k)[a, :alone.len[a]], getattr(plans, k)[b, :plans.len[b]])
 
 
 def test_a_walkers_motion_does_not_depend_on_its_place_in_the_crowd(lib):

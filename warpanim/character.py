@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 import re
+import threading
 
 import mujoco
 import numpy as np
@@ -28,6 +29,7 @@ import numpy as np
 FREE, BALL, SLIDE, HINGE = (int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL),
                             int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
 BUILTIN = {"humanoid": pathlib.Path(__file__).with_name("characters") / "humanoid.xml"}
+_UPLOAD = threading.Lock()  # guards the upload of a character's model to a device (Character.device_model)
 
 
 class CharacterError(ValueError):
@@ -379,9 +381,10 @@ class Character:
         """The model's arrays on a Warp device (uploaded once per device and kept)."""
         import warp as wp
         key = str(wp.get_device(device))
-        if key not in self._device_models:
-            from .kernels.dynamics import make_model
-            self._device_models[key] = make_model(self, key)
+        with _UPLOAD:  # threads (walk.py's planning) share a character
+            if key not in self._device_models:
+                from .kernels.dynamics import make_model
+                self._device_models[key] = make_model(self, key)
         return self._device_models[key]
 
 
