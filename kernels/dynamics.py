@@ -116,6 +116,19 @@ def tree_origin(m: Model, i: int, v: int, q: wp.array2d(dtype=float), root: int)
 @wp.func
 def kinematics(m: Model, d: Data, i: int, q: wp.array2d(dtype=float)):
     """Body frames, cdof and cinert of instance i from q [N, nq]."""
+    body_kinematics(m, d, i, q, 1)
+
+
+@wp.func
+def body_frames(m: Model, d: Data, i: int, q: wp.array2d(dtype=float)):
+    """Body frames (xpos, xquat, xipos, xorigin) of instance i from q [N, nq], without the motion
+    subspaces and inertias of ``kinematics``: for the kernels that need where the bodies are."""
+    body_kinematics(m, d, i, q, 0)
+
+
+@wp.func
+def body_kinematics(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), motion: int):
+    """Body frames of instance i from q [N, nq]; and, where ``motion`` is set, cdof and cinert."""
     v = i % m.nvariant
     d.xpos[0, i] = wp.vec3(0.0)
     d.xquat[0, i] = wp.quat_identity()
@@ -138,7 +151,7 @@ def kinematics(m: Model, d: Data, i: int, q: wp.array2d(dtype=float)):
             da = m.jnt_dofadr[ja]
             pos = wp.vec3(q[i, a], q[i, a + 1], q[i, a + 2])
             rot = wp.normalize(wp.quat(q[i, a + 4], q[i, a + 5], q[i, a + 6], q[i, a + 3]))
-            for k in range(3):
+            for k in range(3 * motion):
                 e = wp.vec3(0.0)
                 e[k] = 1.0
                 d.cdof[da + k, i] = wp.spatial_vector(wp.vec3(0.0), e)
@@ -157,16 +170,20 @@ def kinematics(m: Model, d: Data, i: int, q: wp.array2d(dtype=float)):
                 if m.jnt_type[j] == HINGE:
                     rot = rot * wp.quat_from_axis_angle(m.jnt_axis[j], x)
                     pos = anchor - wp.quat_rotate(rot, jp)
-                    d.cdof[da, i] = wp.spatial_vector(axis, wp.cross(axis, c - anchor))
+                    if motion:
+                        d.cdof[da, i] = wp.spatial_vector(axis, wp.cross(axis, c - anchor))
                 else:
                     pos = pos + axis * x
-                    d.cdof[da, i] = wp.spatial_vector(wp.vec3(0.0), axis)
+                    if motion:
+                        d.cdof[da, i] = wp.spatial_vector(wp.vec3(0.0), axis)
             rot = wp.normalize(rot)
         d.xpos[b, i] = pos
         d.xquat[b, i] = rot
-        mass = m.body_mass[v, b]
         ipos = pos + wp.quat_rotate(rot, m.body_ipos[v, b])
         d.xipos[b, i] = ipos
+        if motion == 0:
+            continue
+        mass = m.body_mass[v, b]
         R = wp.quat_to_matrix(rot * m.body_iquat[b])
         r = ipos - c
         d.cinert_I[b, i] = R * wp.diag(m.body_inertia[v, b]) * wp.transpose(R) + mass * (
@@ -445,7 +462,7 @@ def hybrid(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d
 def centre_of_mass_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array2d(dtype=float)):
     """out [N, 3]: the centre of mass of all bodies, world, m (MuJoCo's subtree_com of the world)."""
     i = wp.tid()
-    kinematics(m, d, i, q)
+    body_frames(m, d, i, q)
     v = i % m.nvariant
     c = wp.vec3(0.0)
     total = float(0.0)
@@ -482,7 +499,7 @@ def centre_of_mass_velocity_kernel(m: Model, d: Data, q: wp.array2d(dtype=float)
 def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
     """out [N, nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
     i = wp.tid()
-    kinematics(m, d, i, q)
+    body_frames(m, d, i, q)
     for b in range(1, m.nbody):
         p = d.xpos[b, i]
         r = d.xquat[b, i]
