@@ -10,7 +10,8 @@ plans are made in threads (``GaitPlans.WORKERS``), each on a share of them.
 
 --gaits n distinct gaits, as capability.py's walks draw them (stride U(0.4, 0.8) m, step
 U(0.45, 0.65) s, body scale U(0.85, 1.15); seeded), each planned from scratch for each number
-of workers in --workers (0: as many as this process has CPUs). The peer, in the same run, is
+of workers in --workers (0: GaitPlans' default, as many as this process has CPUs, at most 8),
+each making at most GaitPlans.CHUNK plans at once. The peer, in the same run, is
 the planning of one worker, which is how it ran before 2026-12-23 (MuJoCo has no gait planner
 to compare with). Reported: seconds in all and per gait, and whether the plans are those of one
 worker bit for bit. Appends to benchmarks/RESULTS.md.
@@ -19,6 +20,7 @@ worker bit for bit. Appends to benchmarks/RESULTS.md.
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 import time
@@ -28,7 +30,7 @@ import warp as wp
 
 import warpanim as wa
 from warpanim._warp import resolve_device
-from warpanim.motions.walk import GaitPlans, _cpus, planned_steps
+from warpanim.motions.walk import GaitPlans, planned_steps, planning_threads
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -47,7 +49,7 @@ def plan(ch, stride, step, steps, workers):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--gaits", type=int, default=64)
-    ap.add_argument("--workers", default="1,0", help="comma-separated; 0: as many as this process has CPUs")
+    ap.add_argument("--workers", default="1,0", help="comma-separated; 0: GaitPlans' default")
     ap.add_argument("--steps", type=int, default=12, help="steps of each walk (at most 11 are planned)")
     ap.add_argument("--no-save", action="store_true")
     args = ap.parse_args(argv)
@@ -58,7 +60,7 @@ def main(argv=None):
     ch = wa.load_character("humanoid").with_variants(body_scale=scale)
     steps = planned_steps(np.full(n, args.steps))
     plan(ch, stride[:1], step[:1], steps[:1], 1)  # the kernels loaded
-    workers = [1] + [w for w in dict.fromkeys(int(w) or _cpus() for w in args.workers.split(",")) if w != 1]
+    workers = [1] + [w for w in dict.fromkeys(int(w) or planning_threads() for w in args.workers.split(",")) if w != 1]
     rows = []
     for w in workers:  # one worker first: the reference
         dt, arrays = plan(ch, stride, step, steps, w)
@@ -71,8 +73,8 @@ def main(argv=None):
     dev = resolve_device()
     name = wp.get_device(dev).name if dev.startswith("cuda") else "CPU"
     about = (f"{n} distinct gaits of {args.steps} steps (planned: {int(steps[0])}) for the built-in humanoid, "
-             f"planned from scratch; kernels on {dev}, this process with {_cpus()} CPUs (docstring).")
-    report("plan", f"{name}, {_cpus()} CPUs", "plan.py", argv, about, lines, not args.no_save)
+             f"planned from scratch; kernels on {dev}, this process with {os.cpu_count()} CPUs (docstring).")
+    report("plan", f"{name}, {os.cpu_count()} CPUs", "plan.py", argv, about, lines, not args.no_save)
 
 
 if __name__ == "__main__":

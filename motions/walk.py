@@ -6,13 +6,13 @@ gait made similar to it (stride / s, step / sqrt(s) for body scale s) and played
 instance's scale, times stretched by sqrt(s); so the standing and shifting before the first
 step and the end after the last take sqrt(s) times their nominal time (within 0.15 s for
 s in 0.85 ... 1.15). Plans are made many at once and cached per gait (stride / s and
-step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. The gaits missing are planned
-in threads, each a share of them (GaitPlans.WORKERS, as many as the process has CPUs; the plans
-are the same to the last bit however they are shared out). Each gait costs about 0.17 s of one
-CPU core (Warp's kernels on the CPU and numpy; on a GPU the kernels are the small part) and
-keeps about 0.35 MB (its rows and their stacked copy) for as long as the library is loaded; a
-sweep over many thousand distinct gaits should round its strides and step times
-(benchmarks/plan.py measures the planning). A walk of more than PLANNED steps plans PLANNED (or one more, to keep
+step / sqrt(s) to 1e-4), so a crowd with one gait plans it once. The missing gaits are planned
+in threads, each a share of them (GaitPlans.WORKERS: as many as the process has CPUs, at most
+8); the plans are the same to the last bit however they are shared out. Each gait costs about
+0.2 s of one CPU core (Warp's kernels on the CPU and numpy; on a GPU the kernels are the small
+part; benchmarks/plan.py) and keeps about 0.35 MB (its rows and their stacked copy) for as
+long as the library is loaded; a sweep over many thousand distinct gaits should round its
+strides and step times. A walk of more than PLANNED steps plans PLANNED (or one more, to keep
 left and right) and repeats the plan's cycle, steps 4 and 5, where the pendulum's start has
 died out (the poses of steps 2-3 and 4-5 differ by at most 0.016 rad), before its last four
 steps.
@@ -133,8 +133,8 @@ class GaitPlans:
     lengths / s, times / sqrt(s); at equal density the dynamics of a body scaled by s is that of
     the body at scale 1 on those scales), so their times and velocities are at scale 1."""
 
-    CHUNK = 64  # plans in memory at once, over all workers (about 9 MB per plan)
-    WORKERS = None  # threads planning at once; None: as many as this process has CPUs
+    CHUNK = 32  # plans made at once by one thread (memory: about 9 MB per plan, 2.3 GB for 8 threads)
+    WORKERS = None  # threads planning at once; None: as many as this process has CPUs, at most 8
 
     def __init__(self):
         self.index, self.rows = {}, []
@@ -151,8 +151,10 @@ class GaitPlans:
             unit = ch.unscaled()  # at scale 1 (as loaded, not variant 0 scaled back)
             q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
             cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
-            workers = min(self.WORKERS or _cpus(), len(missing))
-            size = max(1, min(-(-len(missing) // workers), self.CHUNK // workers))
+            # beyond 8 threads, or below 32 plans each, the GIL takes what more threads would gain
+            # (benchmarks/plan.py)
+            workers = min(self.WORKERS or planning_threads(), len(missing))
+            size = min(-(-len(missing) // workers), self.CHUNK)
             parts = [missing[c:c + size] for c in range(0, len(missing), size)]
             with ThreadPoolExecutor(workers) as pool:  # numpy and Warp's launches release the GIL
                 for part, rows in zip(parts, pool.map(lambda p: _plan_rows(unit, q0, cols, p), parts)):
@@ -171,9 +173,10 @@ class GaitPlans:
         return np.array([self.index[k] for k in keys], int)
 
 
-def _cpus():
-    """The CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+def planning_threads():
+    """The threads GaitPlans plans in unless told (WORKERS): as many as this process has CPUs, at most 8."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return min(cpus, 8)
 
 
 def _plan_rows(unit, q0, cols, keys):

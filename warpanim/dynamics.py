@@ -3,7 +3,9 @@
 No contacts and no joint limits; gravity, joint armature, damping and springs (about
 springref) as MuJoCo computes them, in MuJoCo's qpos / qvel layout, so every result can be
 compared with MuJoCo's for the same MJCF (``ch.mj_model``). Inputs are converted to float32,
-the device precision. ``device=None`` means CUDA where Warp finds a GPU, else the CPU.
+the device precision. ``device=None`` means CUDA where Warp finds a GPU, else the CPU. The
+functions may be called from several threads at once (walk.py plans gaits so): on the CPU they
+run at once, on CUDA they take turns.
 
 External forces ``xfrc`` [N, nbody, 6] are MuJoCo's ``xfrc_applied`` for the character's
 bodies (world excluded): a force (N) and a torque (N m), world coordinates, at each body's
@@ -12,6 +14,10 @@ centre of mass.
 
 from __future__ import annotations
 
+import functools
+import inspect
+import threading
+
 import numpy as np
 import warp as wp
 
@@ -19,6 +25,25 @@ from ._warp import resolve_device
 from .character import Character
 from .rotations import qrot
 from .kernels import dynamics as K
+
+
+_CUDA = threading.RLock()
+
+
+def _in_turn_on_cuda(fn):
+    """fn, called from several threads at once, takes turns on CUDA devices (its Warp arrays made,
+    used and freed within its turn): Warp's CUDA state is not safe for use by threads at once
+    (NVIDIA/warp#1491; walk plans made in threads left the simulation's graph capture an
+    "unknown stream"). On the CPU the calls run at once."""
+    sig = inspect.signature(fn)
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        if resolve_device(sig.bind(*args, **kwargs).arguments.get("device")).startswith("cuda"):
+            with _CUDA:
+                return fn(*args, **kwargs)
+        return fn(*args, **kwargs)
+    return call
 
 
 def _batch(name: str, a, width, n=None) -> np.ndarray:
@@ -62,6 +87,7 @@ class _Batch:
         wp.launch(kernel, dim=self.n, inputs=[self.m, self.d, self.q, *args], device=self.dev)
 
 
+@_in_turn_on_cuda
 def inverse_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> np.ndarray:
     """Generalized forces tau [N, nv] that give accelerations qdd: M qdd + c - passive - J^T xfrc.
 
@@ -99,6 +125,7 @@ def zmp(ch: Character, q, qd, qdd, ground_z: float = 0.0, device=None) -> np.nda
                          r[:, 1] + (T[:, 0] - r[:, 2] * F[:, 1]) / F[:, 2]], 1)
 
 
+@_in_turn_on_cuda
 def mass_matrix(ch: Character, q, device=None) -> np.ndarray:
     """Joint-space inertia M [N, nv, nv] including armature (MuJoCo's mj_fullM)."""
     b = _Batch(ch, q, device)
@@ -107,6 +134,7 @@ def mass_matrix(ch: Character, q, device=None) -> np.ndarray:
     return M.numpy()
 
 
+@_in_turn_on_cuda
 def forward_dynamics(ch: Character, q, qd, tau, xfrc=None, device=None) -> np.ndarray:
     """Accelerations qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc) (MuJoCo's qacc, no constraints)."""
     b = _Batch(ch, q, device)
@@ -115,6 +143,7 @@ def forward_dynamics(ch: Character, q, qd, tau, xfrc=None, device=None) -> np.nd
     return qdd.numpy()
 
 
+@_in_turn_on_cuda
 def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[np.ndarray, np.ndarray]:
     """Free roots unactuated, joint accelerations given.
 
@@ -129,6 +158,7 @@ def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[
     return qdd_full.numpy(), tau.numpy()
 
 
+@_in_turn_on_cuda
 def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     """World pose [N, nbody, 7] of each body (world excluded, MuJoCo's order): xyz (m), quaternion wxyz."""
     b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
@@ -137,6 +167,7 @@ def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     return x.numpy()
 
 
+@_in_turn_on_cuda
 def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
     """The centre of mass [N, 3] (m, world) of all bodies of each instance at q [N, nq]."""
     b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
@@ -145,6 +176,7 @@ def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
     return c.numpy()
 
 
+@_in_turn_on_cuda
 def centre_of_mass_velocity(ch: Character, q, qd, device=None) -> np.ndarray:
     """The velocity [N, 3] (m/s, world) of the centre of mass of all bodies of each instance at
     q [N, nq] moving at qd [N, nv] (MuJoCo's subtree_linvel of the world body)."""
