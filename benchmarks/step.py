@@ -8,12 +8,15 @@ re-interpolation) at its stable dt = 1 ms, a chunk of ``--steps`` steps as one C
 MuJoCo Warp runs ``mjw.step`` at each model's own timestep, also captured; MuJoCo runs mj_step
 on one CPU thread. Reported: ns per character-step and simulated character-seconds per wall
 second (N dt / time per step). --explicit-contact: warpanim's contact damping explicit
-(ContactParams.implicit_damping off; on by default). Prints a table and appends it to benchmarks/RESULTS.md.
+(ContactParams.implicit_damping off; on by default). On the CPU, warpanim steps its instances in
+one thread and then in --threads (Simulation's threads; by default as many as the process has
+CPUs, at least 16 instances each), MuJoCo in one. Prints a table and appends it to benchmarks/RESULTS.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 
@@ -27,13 +30,13 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report, timeit  # noqa: E402
 
 
-def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None, implicit=True):
-    sim = wa.Simulation(ch, n, dt=dt, device=dev, block_dim=block_dim,
+def bench_warpanim(ch, n, dev, steps, dt=1e-3, block_dim=None, implicit=True, threads=None):
+    sim = wa.Simulation(ch, n, dt=dt, device=dev, block_dim=block_dim, threads=threads,
                         contact=wa.ContactParams(implicit_damping=implicit))
     sync = lambda: wp.synchronize_device(dev)  # noqa: E731
     t = timeit(lambda: sim.step(steps), sync) / steps
     failed = int((sim.status != 0).sum())
-    return t, dt, failed, sim.block_dim
+    return t, dt, failed, sim.block_dim if wp.get_device(dev).is_cuda else sim.threads
 
 
 def bench_mujoco_warp(mjm, n, dev, steps):
@@ -78,6 +81,8 @@ def main(argv=None):
     p.add_argument("--only-ours", action="store_true", help="only warpanim's humanoid (beside its peers)")
     p.add_argument("--block-dims", default=None, help="also time warpanim's step at these CUDA block sizes")
     p.add_argument("--explicit-contact", action="store_true", help="warpanim's contact damping explicit")
+    p.add_argument("--threads", type=int, default=None, help="on the CPU: warpanim's threads besides one "
+                   "(default: its CPUs)")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
     cuda = wp.get_device(dev).is_cuda
@@ -85,19 +90,24 @@ def main(argv=None):
     models = [("warpanim humanoid", "humanoid")]
     if mjwarp_humanoid() and not args.only_ours:
         models.append(("MuJoCo Warp humanoid", str(mjwarp_humanoid())))
-    lines = ["| model | N | threads / block | warpanim ns / char-step | warpanim char-s / s | failed | MuJoCo Warp ns / char-step "
+    lines = [f"| model | N | {'threads / block' if cuda else 'CPU threads'} | warpanim ns / char-step | warpanim char-s / s | failed | MuJoCo Warp ns / char-step "
              "| MuJoCo Warp char-s / s | warpanim / MuJoCo Warp (char-s / s) | MuJoCo CPU char-s / s (1 thread) |",
              "|" + "---|" * 10]
     for label, src in models:
         ch = wa.load_character(src)
         mjm = mujoco.MjModel.from_xml_path(ch.source)
         cpu_t, cpu_dt = bench_mujoco_cpu(mjm)
-        for n in sizes:
-            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps, implicit=not args.explicit_contact)
+        # on the CPU, one thread and then --threads (by default its CPUs), each size in turn
+        runs = [(n, None) for n in sizes] if cuda else [(n, k) for n in sizes for k in dict.fromkeys((1, args.threads))]
+        for n, threads in runs:
+            t, dt, failed, block = bench_warpanim(ch, n, dev, args.steps, implicit=not args.explicit_contact,
+                                                  threads=threads)
+            if not cuda and threads is None and block == 1:  # the default is one thread here: timed already
+                continue
             mw = bench_mujoco_warp(mjm, n, dev, args.steps) if cuda else None
             ours = n * dt / t
             theirs = n * mw[1] / mw[0] if mw else None
-            row = (f"| {label} | {n} | {block if cuda else 'n/a'} | {t / n * 1e9:,.1f} | {ours:,.0f} | {failed} | "
+            row = (f"| {label} | {n} | {block} | {t / n * 1e9:,.1f} | {ours:,.0f} | {failed} | "
                    + (f"{mw[0] / n * 1e9:,.1f} | {theirs:,.0f} | {ours / theirs:.2f}" if mw else "n/a | n/a | n/a")
                    + f" | {cpu_dt / cpu_t:,.0f} |")
             lines.append(row)
@@ -111,7 +121,7 @@ def main(argv=None):
             t = [bench_warpanim(ch, n, dev, args.steps, block_dim=b, implicit=not args.explicit_contact)[0] / n * 1e9 for b in dims]
             lines.append(f"| {n} | " + " | ".join(f"{x:,.1f}" for x in t) + " |")
             print(lines[-1], flush=True)
-    name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
+    name = wp.get_device(dev).name if cuda else f"CPU ({os.cpu_count()} cores)"
     report("step", name, "step.py", argv,
            "warpanim at dt = 1 ms, MuJoCo Warp and MuJoCo at each model's timestep; chunks of "
            f"{args.steps} steps" + (", each one captured CUDA graph" if cuda else "") + ". char-s / s: simulated "

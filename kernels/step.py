@@ -158,8 +158,8 @@ def conditions(pr: Programs, sl: Slots, m: Model, st: State, i: int, which: int)
 
 @wp.kernel
 def step_kernel(m: Model, mu: Muscles, c: Contact, st: State, d: Data, pr: Programs, sl: Slots, dt: float,
-                preview: float, frames: wp.array3d(dtype=float), slot: int):
-    i = wp.tid()
+                preview: float, frames: wp.array3d(dtype=float), slot: int, first: int):
+    i = wp.tid() + first  # a launch steps instances first ... first + dim - 1
     if st.status[i] != 0:
         record(st, i, frames, slot)
         return

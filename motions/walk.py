@@ -89,7 +89,6 @@ with the lateral feedback alone: benchmarks/walk_plan.py --variants.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -99,6 +98,7 @@ from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_d
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 from warpanim.rotations import heading, qconj, qmul, qrot
+from warpanim.simulation import cpu_count
 
 from .gait import DT, SHIFT, corrected, rates
 from .legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
@@ -175,8 +175,7 @@ class GaitPlans:
 
 def planning_threads():
     """The threads GaitPlans plans in unless told (WORKERS): as many as this process has CPUs, at most 8."""
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return min(cpus, 8)
+    return min(cpu_count(), 8)
 
 
 def _plan_rows(unit, q0, cols, keys):

@@ -601,6 +601,29 @@ def test_same_inputs_give_bitwise_identical_results(humanoid, device):
     np.testing.assert_array_equal(f1, f2)
 
 
+def test_cpu_threads_step_their_shares_bit_for_bit(humanoid, rng):
+    """On the CPU the step runs in threads, each over a share of the instances (three shares of
+    16 here, with frames, keys, a push and contacts): every instance's motion and frames are
+    those of one thread, to the last bit."""
+    q0 = np.tile(humanoid.rest_pose()[:1], (48, 1))
+    q0[:, 7:] += rng.normal(0.0, 0.05, (48, humanoid.nq - 7))
+
+    def run(threads):
+        sim = wa.Simulation(humanoid, 48, dt=1e-3, device="cpu", fps=30, threads=threads)
+        assert sim.threads == threads
+        sim.set_state(wa.dynamics.set_down(humanoid, q0, 5e-4), np.zeros((48, humanoid.nv)))
+        sim.set_keys("hip_flex_r", [0.1, 0.3], np.tile([0.4, 0.0], (48, 1)))
+        sim.push("torso", [80.0, 0.0, 0.0], 0.05, 0.1, instances=np.arange(0, 48, 5))
+        sim.step(150)
+        sim.step(100)
+        return sim.q, sim.qd, sim.frames()[1]
+    for a, b in zip(run(1), run(3)):
+        np.testing.assert_array_equal(a, b)
+    assert wa.Simulation(humanoid, 20, device="cpu", threads=4).threads == 1  # at least 16 instances a thread
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        wa.Simulation(humanoid, 20, device="cpu", threads=0)
+
+
 def test_frames_are_recorded_at_fps(arm, device):
     sim = wa.Simulation(arm, 2, dt=1e-3, device=device, fps=100)
     sim.set_keys("shoulder", [0.2], np.array([[1.0], [0.5]]))

@@ -127,16 +127,16 @@ def run(scene, device=None, progress: bool = True, out=None, video=None, frames_
 
 
 def simulate_group(scene: Scene, g, pushes: list, device=None, fps=None, outcomes: bool = False,
-                   block_dim: int | None = None):
+                   block_dim: int | None = None, threads: int | None = None):
     """The Simulation of one character group (the scene's gravity, contact, dt; the group's
-    variation, placement and heading; the given pushes) and its Scheduler (None without a
-    script), ready to run."""
+    variation, placement and heading; the given pushes; on the CPU, stepped in ``threads``
+    threads, by default one per CPU) and its Scheduler (None without a script), ready to run."""
     ch = dataclasses.replace(g.character, gravity=np.asarray(scene.gravity, float), _device_models={})
     var = {k: v for k, v in g.variation.items() if v is not None}
     if var:
         ch = ch.with_variants(**var)
     sim = Simulation(ch, g.count, dt=scene.dt, device=device, fps=fps, contact=scene.contact, outcomes=outcomes,
-                     block_dim=block_dim)
+                     block_dim=block_dim, threads=threads)
     q = sim.q.copy()
     if ch.free_root:
         q[:, 3:7] = qmul(about_z(g.heading), q[:, 3:7])

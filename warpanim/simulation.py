@@ -4,7 +4,7 @@
     sim.set_state(q, qd)                   # [N, nq], [N, nv]
     sim.set_keys("knee_flex_l", times, values)   # times [K] or [N, K] s from now, values [N, K]
     sim.relax(["knee_flex_l"])             # limp: muscles off until keys are set again
-    sim.step(n)                            # n steps; on CUDA one captured graph per chunk
+    sim.step(n)                            # n steps; on CUDA one captured graph per chunk, on the CPU in threads
     sim.q, sim.qd, sim.tau, sim.strain, sim.support, sim.time, sim.status
 
 The character model and the muscle table are uploaded once; the state (q, qd, strains,
@@ -15,6 +15,8 @@ the host. Output frames (q at ``fps``) are recorded on the device and fetched by
 from __future__ import annotations
 
 import dataclasses
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import warp as wp
@@ -71,6 +73,24 @@ class ContactParams:
                 raise ValueError(f"contact box {j} must be (center, half sizes > 0[, quat wxyz])")
 
 
+MIN_SHARE = 16  # instances: the fewest a CPU thread steps (Simulation's threads)
+_POOL = {"threads": 0, "pool": None}  # the CPU threads that step simulations, shared; made when first asked for
+
+
+def cpu_count() -> int:
+    """The CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """The shared pool, made anew where it has fewer than ``threads`` threads."""
+    if _POOL["threads"] < threads:
+        if _POOL["pool"] is not None:
+            _POOL["pool"].shutdown(wait=False)
+        _POOL.update(threads=threads, pool=ThreadPoolExecutor(threads, thread_name_prefix="warpanim-step"))
+    return _POOL["pool"]
+
+
 def default_block_dim(n: int, device) -> int:
     """CUDA threads per block for a one-thread-per-instance kernel over n instances: the largest of
     256, 128, 64, 32 that gives at least one block per SM, else 32. Few instances in large blocks
@@ -92,12 +112,15 @@ class Simulation:
     pushes an instance holds. block_dim: CUDA threads per block of the step (one thread per
     instance); by default the largest of 256, 128, 64, 32 that still gives every SM of the card
     a block (see ``default_block_dim``). outcomes: accumulate what ``outcomes()`` reads at
-    every step (as sweeps do; off by default, it costs the step 2 to 5 %).
+    every step (as sweeps do; off by default, it costs the step 2 to 5 %). threads: on the CPU,
+    the threads that step the instances, each a share (at least MIN_SHARE instances); by default
+    as many as this process has CPUs. The results are the same to the last bit for any number.
     """
 
     def __init__(self, ch: Character, num_instances: int, dt: float = 1e-3, device=None, *,
                  preview: float = 0.08, fps: float | None = None, contact: ContactParams | None = None,
-                 max_keys: int = 16, max_pushes: int = 8, block_dim: int | None = None, outcomes: bool = False):
+                 max_keys: int = 16, max_pushes: int = 8, block_dim: int | None = None, outcomes: bool = False,
+                 threads: int | None = None):
         if not isinstance(ch, Character):
             raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
         if int(num_instances) < 1:
@@ -108,6 +131,10 @@ class Simulation:
         self.device = resolve_device(device)
         self.max_keys, self.max_pushes = int(max_keys), int(max_pushes)
         self.block_dim = default_block_dim(self.n, self.device) if block_dim is None else int(block_dim)
+        if threads is not None and int(threads) < 1:
+            raise ValueError(f"threads must be >= 1, got {threads}")
+        self.threads = 1 if wp.get_device(self.device).is_cuda else max(1, min(
+            int(threads) if threads is not None else cpu_count(), self.n // MIN_SHARE))
         if fps is not None and not 0 < fps <= 1.0 / dt:
             raise ValueError(f"fps must be in (0, 1/dt = {1.0 / dt:g}], got {fps}")
         self.fps = None if fps is None else float(fps)
@@ -319,11 +346,11 @@ class Simulation:
             self._graphs.clear()
         slot_of = {local: f for f, (_, local) in enumerate(slots)}
 
-        def launch(slot, record=False):
-            return wp.launch(step_kernel, dim=self.n, device=self.device, record_cmd=record, block_dim=self.block_dim,
+        def launch(slot, first=0, count=self.n, record=False):
+            return wp.launch(step_kernel, dim=count, device=self.device, record_cmd=record, block_dim=self.block_dim,
                              inputs=[
                                  self._m, self._mu, self._c, self._st, self._d, self._pr, self._sl, self.dt,
-                                 self.preview, self._frame_buf, slot])
+                                 self.preview, self._frame_buf, slot, first])
 
         if wp.get_device(self.device).is_cuda:
             if key not in self._graphs:
@@ -332,13 +359,20 @@ class Simulation:
                         launch(slot_of.get(k, -1))
                 self._graphs[key] = cap.graph
             wp.capture_launch(self._graphs[key])
-        else:  # a recorded launch: the arguments are packed once, not at every step
+        else:  # recorded launches, one per thread's share of the instances: the arguments are packed once
             if "cpu" not in self._graphs:
-                self._graphs["cpu"] = launch(-1, record=True)
-            cmd = self._graphs["cpu"]
-            for k in range(n):
-                cmd.set_param_at_index(10, slot_of.get(k, -1))
-                cmd.launch()
+                edges = np.linspace(0, self.n, self.threads + 1).round().astype(int)
+                self._graphs["cpu"] = [launch(-1, a, b - a, record=True) for a, b in zip(edges[:-1], edges[1:])]
+
+            def run(cmd):
+                for k in range(n):
+                    cmd.set_param_at_index(10, slot_of.get(k, -1))
+                    cmd.launch()
+            cmds = self._graphs["cpu"]
+            if len(cmds) == 1:
+                run(cmds[0])
+            else:  # Warp's CPU launches release the GIL; instances do not touch each other in a step
+                list(_pool(len(cmds)).map(run, cmds))
         if nframes:
             self._frames.append(wp.clone(self._frame_buf[:nframes]))
             self._frame_steps += [k for k, _ in slots]

@@ -114,7 +114,8 @@ class Plan:
         from .simulation import default_block_dim
         group, pushes = self.batch(rows)
         block = default_block_dim(batch_size or len(rows), device)
-        sim, sched = simulate_group(self.scene, group, pushes, device, outcomes=True, block_dim=block)
+        # one thread a batch: on the CPU the sweep runs its batches in threads of their own
+        sim, sched = simulate_group(self.scene, group, pushes, device, outcomes=True, block_dim=block, threads=1)
         if sched is not None:
             sched.run(duration=self.scene.duration)
             status, stops = sched.status, sched.stops()
