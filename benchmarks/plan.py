@@ -20,7 +20,6 @@ worker bit for bit. Appends to benchmarks/RESULTS.md.
 from __future__ import annotations
 
 import argparse
-import os
 import pathlib
 import sys
 import time
@@ -31,6 +30,7 @@ import warp as wp
 import warpanim as wa
 from warpanim._warp import resolve_device
 from warpanim.motions.walk import GaitPlans, planned_steps, planning_threads
+from warpanim.simulation import cpu_count
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -73,8 +73,8 @@ def main(argv=None):
     dev = resolve_device()
     name = wp.get_device(dev).name if dev.startswith("cuda") else "CPU"
     about = (f"{n} distinct gaits of {args.steps} steps (planned: {int(steps[0])}) for the built-in humanoid, "
-             f"planned from scratch; kernels on {dev}, this process with {os.cpu_count()} CPUs (docstring).")
-    report("plan", f"{name}, {os.cpu_count()} CPUs", "plan.py", argv, about, lines, not args.no_save)
+             f"planned from scratch; kernels on {dev}, this process with {cpu_count()} CPUs (docstring).")
+    report("plan", f"{name}, {cpu_count()} CPUs", "plan.py", argv, about, lines, not args.no_save)
 
 
 if __name__ == "__main__":

@@ -151,12 +151,13 @@ def body_kinematics(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), motio
             da = m.jnt_dofadr[ja]
             pos = wp.vec3(q[i, a], q[i, a + 1], q[i, a + 2])
             rot = wp.normalize(wp.quat(q[i, a + 4], q[i, a + 5], q[i, a + 6], q[i, a + 3]))
-            for k in range(3 * motion):
-                e = wp.vec3(0.0)
-                e[k] = 1.0
-                d.cdof[da + k, i] = wp.spatial_vector(wp.vec3(0.0), e)
-                ax = wp.quat_rotate(rot, e)  # angular velocity is in the body frame
-                d.cdof[da + 3 + k, i] = wp.spatial_vector(ax, wp.cross(ax, c - pos))
+            if motion:
+                for k in range(3):
+                    e = wp.vec3(0.0)
+                    e[k] = 1.0
+                    d.cdof[da + k, i] = wp.spatial_vector(wp.vec3(0.0), e)
+                    ax = wp.quat_rotate(rot, e)  # angular velocity is in the body frame
+                    d.cdof[da + 3 + k, i] = wp.spatial_vector(ax, wp.cross(ax, c - pos))
         else:
             pos = d.xpos[p, i] + wp.quat_rotate(d.xquat[p, i], m.body_pos[v, b])
             rot = d.xquat[p, i] * m.body_quat[b]
