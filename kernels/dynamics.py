@@ -459,30 +459,22 @@ def hybrid(m: Model, d: Data, i: int, q: wp.array2d(dtype=float), qd: wp.array2d
 # ----------------------------------------------------------------------------------- kernels
 
 
-@wp.kernel
-def centre_of_mass_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array2d(dtype=float)):
-    """out [N, 3]: the centre of mass of all bodies, world, m (MuJoCo's subtree_com of the world)."""
-    i = wp.tid()
-    body_frames(m, d, i, q)
+@wp.func
+def _com(m: Model, d: Data, i: int):
+    """The centre of mass of all bodies of instance i (world, m), from its body frames."""
     v = i % m.nvariant
     c = wp.vec3(0.0)
     total = float(0.0)
     for b in range(1, m.nbody):
         c += m.body_mass[v, b] * d.xipos[b, i]
         total += m.body_mass[v, b]
-    c = c / wp.max(total, 1e-12)
-    for k in range(3):
-        out[i, k] = c[k]
+    return c / wp.max(total, 1e-12)
 
 
-@wp.kernel
-def centre_of_mass_velocity_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
-                                   out: wp.array2d(dtype=float)):
-    """out [N, 3]: the velocity of the centre of mass of all bodies, world, m/s (MuJoCo's
-    subtree_linvel of the world): each body's mass times the velocity of its own CoM."""
-    i = wp.tid()
-    kinematics(m, d, i, q)
-    com_velocity(m, d, i, qd)
+@wp.func
+def _com_vel(m: Model, d: Data, i: int):
+    """The velocity of the centre of mass of all bodies of instance i (world, m/s), from cvel:
+    each body's mass times the velocity of its own CoM."""
     v = i % m.nvariant
     c = wp.vec3(0.0)
     total = float(0.0)
@@ -491,16 +483,12 @@ def centre_of_mass_velocity_kernel(m: Model, d: Data, q: wp.array2d(dtype=float)
         r = d.xipos[b, i] - d.xorigin[m.body_root[b], i]
         c += m.body_mass[v, b] * (wp.spatial_bottom(cv) + wp.cross(wp.spatial_top(cv), r))
         total += m.body_mass[v, b]
-    c = c / wp.max(total, 1e-12)
-    for k in range(3):
-        out[i, k] = c[k]
+    return c / wp.max(total, 1e-12)
 
 
-@wp.kernel
-def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
-    """out [N, nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
-    i = wp.tid()
-    body_frames(m, d, i, q)
+@wp.func
+def _write_frames(m: Model, d: Data, i: int, out: wp.array3d(dtype=float)):
+    """out[i] [nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
     for b in range(1, m.nbody):
         p = d.xpos[b, i]
         r = d.xquat[b, i]
@@ -511,6 +499,53 @@ def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out
         out[i, b - 1, 4] = r[0]
         out[i, b - 1, 5] = r[1]
         out[i, b - 1, 6] = r[2]
+
+
+@wp.kernel
+def centre_of_mass_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array2d(dtype=float)):
+    """out [N, 3]: the centre of mass of all bodies, world, m (MuJoCo's subtree_com of the world)."""
+    i = wp.tid()
+    body_frames(m, d, i, q)
+    c = _com(m, d, i)
+    for k in range(3):
+        out[i, k] = c[k]
+
+
+@wp.kernel
+def centre_of_mass_velocity_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                                   out: wp.array2d(dtype=float)):
+    """out [N, 3]: the velocity of the centre of mass of all bodies, world, m/s (MuJoCo's
+    subtree_linvel of the world)."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    c = _com_vel(m, d, i)
+    for k in range(3):
+        out[i, k] = c[k]
+
+
+@wp.kernel
+def forward_kinematics_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), out: wp.array3d(dtype=float)):
+    """out [N, nbody-1, 7]: world position and wxyz quaternion of each body (world excluded)."""
+    i = wp.tid()
+    body_frames(m, d, i, q)
+    _write_frames(m, d, i, out)
+
+
+@wp.kernel
+def body_motion_kernel(m: Model, d: Data, q: wp.array2d(dtype=float), qd: wp.array2d(dtype=float),
+                       frames: wp.array3d(dtype=float), com: wp.array2d(dtype=float)):
+    """frames [N, nbody-1, 7] as forward_kinematics_kernel writes them; com [N, 6]: the centre of
+    mass of all bodies (m) and its velocity (m/s), world."""
+    i = wp.tid()
+    kinematics(m, d, i, q)
+    com_velocity(m, d, i, qd)
+    _write_frames(m, d, i, frames)
+    c = _com(m, d, i)
+    w = _com_vel(m, d, i)
+    for k in range(3):
+        com[i, k] = c[k]
+        com[i, 3 + k] = w[k]
 
 
 @wp.kernel

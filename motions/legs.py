@@ -4,13 +4,18 @@ Each leg is hip_flex (about -Y), hip_abd (about +X on the left, -X on the right)
 (about +Y) and ankle_flex (about -Y), ankle_inv (about -X on the left, +X on the right), with
 hip_rot and knee_rot at 0; the thigh and the shin are straight segments of lengths l1 (hip to
 knee) and l2 (knee to ankle), taken per variant from the character's body offsets.
-``leg_ik`` solves that chain in closed form, vectorised over instances.
+``leg_ik`` solves that chain in closed form, vectorised over instances; kernels/legs.py has it in
+Warp, for the walk's swing leg at every tick (``swing_correction``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import warp as wp
 
+from warpanim._warp import resolve_device
+from warpanim.dynamics import in_turn_on_cuda
+from warpanim.kernels.legs import swing_correction_kernel
 from warpanim.rotations import qrot
 
 SIDE_SIGN = {"l": 1.0, "r": -1.0}  # +Y is the left side
@@ -53,3 +58,24 @@ def centre_of_mass(ch, x, var):
     """Centre of mass [n, 3] m of body poses x [n, nbody, 7] (forward_kinematics) of variants var [n]."""
     mass, ipos = ch.body_mass[var][:, 1:], ch.body_ipos[var][:, 1:]
     return (mass[..., None] * (x[..., :3] + qrot(x[..., 3:], ipos))).sum(1) / mass.sum(1)[:, None]
+
+
+@in_turn_on_cuda
+def swing_correction(pelvis, roll, ankle, hip_z, place, l1, l2, swing, ramp, pitch_share, device=None):
+    """The correction [n, 2 (left, right), K, len(JOINTS)] (rad) of the swing leg's angles for its
+    ankle planned at ``ankle`` [n, K, 4] (m: X, Y, Z from the hip joint of an upright pelvis, and
+    the height above the ground) put ``place`` [n] m further left, at that height above the
+    ground wherever the hip is (its height hip_z [n], m), for the pelvis (orientation ``pelvis``
+    [n, 4], wxyz) tilted by its roll ``roll`` [n] (rad) and ``pitch_share`` of its pitch: the IK
+    so, less the IK as planned, times ``ramp`` [n]; zero for the leg that does not swing (swing
+    [n]: 0 left, 1 right, -1 none). l1, l2 [n]: segments (m). On ``device`` (Warp's default
+    unless given), float32 (kernels/legs.py)."""
+    dev, n, K = resolve_device(device), len(swing), np.shape(ankle)[1]
+    f = lambda a, dtype=float: wp.array(np.ascontiguousarray(a, np.int32 if dtype is int else np.float32),  # noqa: E731
+                                        dtype=dtype, device=dev)
+    out = wp.empty((n, 2, K, len(JOINTS)), dtype=float, device=dev)
+    wp.launch(swing_correction_kernel, dim=(n, K), device=dev,
+              inputs=[f(np.asarray(pelvis)[:, [1, 2, 3, 0]], wp.quat), f(roll), f(ankle), f(hip_z), f(place), f(l1),
+                      f(l2), f(swing, int), f(ramp), float(pitch_share), REACH],
+              outputs=[out])
+    return out.numpy().astype(float)

@@ -94,14 +94,14 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from warpanim.conditions import Elapsed, Support
-from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_down
+from warpanim.dynamics import body_motion, centre_of_mass_velocity, forward_kinematics, set_down
 from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
-from warpanim.rotations import heading, qconj, qmul, qrot
+from warpanim.rotations import heading, qrot
 from warpanim.simulation import cpu_count
 
 from .gait import DT, SHIFT, corrected, rates
-from .legs import JOINTS, SIDE_SIGN, centre_of_mass, leg_ik, segments
+from .legs import JOINTS, SIDE_SIGN, segments, swing_correction
 
 ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
 LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot",
@@ -266,8 +266,8 @@ class Walk(ElementaryMovement):
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
         chv = state.character
-        x = forward_kinematics(chv, q).astype(float)
-        com = centre_of_mass(ch, x, var)[:, :2]
+        x, com, vcom = (a.astype(float) for a in body_motion(chv, q, qd))
+        com = com[:, :2]
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
             state.keep("plan", self.plans.get(chv, params["stride"], params["step"], planned_steps(steps)))
             state.keep("heading", heading(q[:, 3:7]))
@@ -289,7 +289,7 @@ class Walk(ElementaryMovement):
         state.keep("swing", swing)  # for lifted, which the scheduler asks next
         yaw = heading(q[:, 3:7])
         side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
-        vy = (centre_of_mass_velocity(chv, q, qd)[:, :2] * side).sum(1)
+        vy = (vcom[:, :2] * side).sum(1)
         drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
         shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
         # m: the swing foot sideways (walk frame) toward the drift, steeper beyond RECOVER_FROM
@@ -339,27 +339,12 @@ class Walk(ElementaryMovement):
         plan's upright pelvis) is ramped in over the first SWING_RAMP of the single support, u
         [n] its share gone; the swing foot of each row is swing [n] (0 left, 1 right, -1 none).
         The pelvis' yaw off the heading is left to the heading feedback (hip_rot)."""
-        l1, l2, scale = l1[:, None], l2[:, None], scale[:, None, None]
-        # the pelvis' tilt, without its yaw: its roll, and SWING_PITCH of its pitch
-        pitch = -SWING_PITCH * np.arcsin(np.clip(qrot(q[:, 3:7], np.array([1.0, 0.0, 0.0]))[:, 2], -1.0, 1.0))
-        zero = np.zeros_like(roll)
-        tilt = qmul(np.stack([np.cos(pitch / 2), zero, np.sin(pitch / 2), zero], 1),
-                    np.stack([np.cos(roll / 2), np.sin(roll / 2), zero, zero], 1))
-        to_pelvis = qconj(tilt)[:, None]  # [n, 1, 4], against [n, K, 3]
-        ramp = np.minimum(u / SWING_RAMP, 1.0)[:, None]
-        corr = np.zeros((len(q), 2) + g.shape[1:] + (len(JOINTS),))
-        for j, s in enumerate("lr"):
-            rows = swing == j
-            if not rows.any():
-                continue
-            a = self.plans.ankle[r[rows, None], g[rows], j].astype(float) * scale[rows]  # [m, K, 4]
-            hip = x[rows, ch.body_names.index(f"thigh_{s}"), :3]
-            walk = np.stack([a[..., 0], a[..., 1] + place[rows, None], a[..., 3] - hip[:, 2:3]], -1)  # walk frame
-            d = qrot(to_pelvis[rows], walk)
-            new = leg_ik(d[..., 0], d[..., 1], d[..., 2], l1[rows], l2[rows], s)
-            planned = leg_ik(a[..., 0], a[..., 1], a[..., 2], l1[rows], l2[rows], s)
-            corr[rows, j] = np.stack(new, -1) - np.stack(planned, -1)
-        return corr * ramp[:, None, :, None]
+        rows = np.arange(len(q))
+        side = np.clip(swing, 0, 1)
+        ankle = self.plans.ankle[r[:, None], g, side[:, None]] * scale[:, None, None]  # [n, K, 4]
+        hip = x[rows, np.array([ch.body_names.index(f"thigh_{s}") for s in "lr"])[side], 2]
+        return swing_correction(q[:, 3:7], roll, ankle, hip, place, l1, l2, swing,
+                                np.minimum(u / SWING_RAMP, 1.0), SWING_PITCH)
 
     def _clock(self, t, state, r, steps, com, x, goal, scale):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]

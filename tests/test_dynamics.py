@@ -111,6 +111,21 @@ def test_centre_of_mass_velocity_matches_mujoco_subtree_linvel(model, rng, devic
     assert rel_err(v, mj_eval(reference_model(model), q, qd)["com_vel"]).max() < 1e-4
 
 
+def test_body_motion_matches_mujoco_in_one_launch(model, rng, device):
+    """body_motion: the bodies' poses, the centre of mass and its velocity at once, each as
+    MuJoCo has it (and as the three functions that compute them apart)."""
+    q, qd, _ = random_states(model, N, rng)
+    x, c, v = wa.dynamics.body_motion(model, q, qd, device=device)
+    ref = mj_eval(reference_model(model), q, qd)
+    assert x.shape == (N, model.nbody, 7) and c.shape == v.shape == (N, 3)
+    np.testing.assert_allclose(x[..., :3], ref["xpos"], atol=1e-5)
+    assert np.abs(np.abs(np.sum(x[..., 3:] * ref["xquat"], axis=-1)) - 1).max() < 1e-5
+    np.testing.assert_allclose(c, ref["com"], atol=1e-5)
+    assert rel_err(v, ref["com_vel"]).max() < 1e-4
+    np.testing.assert_allclose(x, wa.dynamics.forward_kinematics(model, q, device=device), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(v, wa.dynamics.centre_of_mass_velocity(model, q, qd, device=device), rtol=0, atol=1e-6)
+
+
 def test_external_forces_match_xfrc_applied(model, rng, device):
     q, qd, qdd = random_states(model, N, rng)
     xfrc = rng.normal(scale=20.0, size=(N, model.nbody, 6))

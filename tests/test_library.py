@@ -217,6 +217,45 @@ def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
             np.testing.assert_allclose(up, [0, 0, 1], atol=1e-9)
 
 
+def test_swing_correction_puts_the_ankle_where_asked_in_the_world_by_mujocos_kinematics(ch, device):
+    """The walk's swing-leg correction (kernels/legs.py, float32 on the device): for a pelvis
+    tilted by roll and pitch, the planned angles (legs.py's leg_ik, float64) plus the correction
+    put the ankle, by MuJoCo's mj_kinematics, where the plan puts it from the hip in the world,
+    moved ``place`` sideways and at its planned height above the ground (to 1e-5 m); the other
+    leg's correction is 0, none where nothing swings, and ``ramp`` scales it."""
+    import mujoco
+    from warpanim.motions.legs import JOINTS, leg_ik, segments, swing_correction
+    from warpanim.rotations import about_y, qmul
+    m, n, K = ch.mj_model, 24, 3
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(5)
+    l1, l2, _ = segments(ch, np.zeros(n, int))
+    adr = lambda name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]]  # noqa: E731
+    roll, pitch = rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n)
+    pelvis = qmul(about_y(pitch), np.stack([np.cos(roll / 2), np.sin(roll / 2), 0 * roll, 0 * roll], 1))
+    swing = np.arange(n) % 3 - 1  # none, left, right
+    # within the leg's reach (0.86 m), planned and moved
+    ankle = np.stack([rng.uniform(-0.25, 0.25, (n, K)), rng.uniform(-0.12, 0.12, (n, K)),
+                      -rng.uniform(0.55, 0.72, (n, K)), rng.uniform(0.0, 0.05, (n, K))], -1)
+    hip_z, place, ramp = rng.uniform(0.65, 0.75, n), rng.uniform(-0.1, 0.1, n), np.where(np.arange(n) < 12, 1.0, 0.5)
+    corr = swing_correction(pelvis, roll, ankle, hip_z, place, l1, l2, swing, ramp, 1.0, device=device)
+    assert corr.shape == (n, 2, K, len(JOINTS))
+    assert np.all(corr[swing == -1] == 0) and np.all(corr[swing == 0, 1] == 0) and np.all(corr[swing == 1, 0] == 0)
+    for i in np.nonzero(swing >= 0)[0]:
+        side = "lr"[swing[i]]
+        for k in range(K):
+            planned = leg_ik(*ankle[i, k, :3, None], l1[i:i + 1], l2[i:i + 1], side)
+            d.qpos[:] = m.qpos0
+            d.qpos[3:7] = pelvis[i]
+            for c, j in enumerate(JOINTS):
+                d.qpos[adr(f"{j}_{side}")] = planned[c][0] + corr[i, swing[i], k, c] / ramp[i]
+            mujoco.mj_kinematics(m, d)
+            hip = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"thigh_{side}")]
+            foot = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"foot_{side}")]
+            want = [ankle[i, k, 0], ankle[i, k, 1] + place[i], ankle[i, k, 3] - hip_z[i]]
+            np.testing.assert_allclose(foot - hip, want, atol=1e-5)
+
+
 def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, device):
     """32 humanoids, every joint perturbed by N(0, 0.05 rad), set down on the ground: after 3 s,
     stand keeps at least 28 upright (the share of 128 at 6 s on the CPU: 89 %, stand.py), the pose

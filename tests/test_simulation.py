@@ -661,6 +661,12 @@ def test_simulation_errors(humanoid, arm, device):
         sim.set_keys("elbow", [0.1], np.zeros((2, 1)))
     with pytest.raises(ValueError, match="strictly increasing"):
         sim.set_keys("shoulder", [0.2, 0.1], np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="'shoulder': key times must be > 0"):
+        sim.set_keys("shoulder", [0.0, 0.1], np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="strictly increasing"):  # equal where the fit reads them (float32)
+        sim.set_keys("shoulder", [0.1, 0.1 + 1e-12], np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="'shoulder': key times and values must be finite"):
+        sim.set_keys("shoulder", [0.1, 0.2], np.array([[0.0, np.nan], [0.0, 0.0]]))
     with pytest.raises(ValueError, match=r"values must have shape \[2, K\]"):
         sim.set_keys("shoulder", [0.2], np.zeros((3, 1)))
     with pytest.raises(ValueError, match="free root"):

@@ -30,7 +30,7 @@ from .kernels import dynamics as K
 _CUDA = threading.RLock()
 
 
-def _in_turn_on_cuda(fn):
+def in_turn_on_cuda(fn):
     """fn, called from several threads at once, takes turns on CUDA devices (its Warp arrays made,
     used and freed within its turn): Warp's CUDA state is not safe for use by threads at once
     (NVIDIA/warp#1491; walk plans made in threads left the simulation's graph capture an
@@ -87,7 +87,7 @@ class _Batch:
         wp.launch(kernel, dim=self.n, inputs=[self.m, self.d, self.q, *args], device=self.dev)
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def inverse_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> np.ndarray:
     """Generalized forces tau [N, nv] that give accelerations qdd: M qdd + c - passive - J^T xfrc.
 
@@ -125,7 +125,7 @@ def zmp(ch: Character, q, qd, qdd, ground_z: float = 0.0, device=None) -> np.nda
                          r[:, 1] + (T[:, 0] - r[:, 2] * F[:, 1]) / F[:, 2]], 1)
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def mass_matrix(ch: Character, q, device=None) -> np.ndarray:
     """Joint-space inertia M [N, nv, nv] including armature (MuJoCo's mj_fullM)."""
     b = _Batch(ch, q, device)
@@ -134,7 +134,7 @@ def mass_matrix(ch: Character, q, device=None) -> np.ndarray:
     return M.numpy()
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def forward_dynamics(ch: Character, q, qd, tau, xfrc=None, device=None) -> np.ndarray:
     """Accelerations qdd [N, nv] = M^-1 (tau - c + passive + J^T xfrc) (MuJoCo's qacc, no constraints)."""
     b = _Batch(ch, q, device)
@@ -143,7 +143,7 @@ def forward_dynamics(ch: Character, q, qd, tau, xfrc=None, device=None) -> np.nd
     return qdd.numpy()
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[np.ndarray, np.ndarray]:
     """Free roots unactuated, joint accelerations given.
 
@@ -158,7 +158,7 @@ def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[
     return qdd_full.numpy(), tau.numpy()
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     """World pose [N, nbody, 7] of each body (world excluded, MuJoCo's order): xyz (m), quaternion wxyz."""
     b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
@@ -167,7 +167,7 @@ def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     return x.numpy()
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
     """The centre of mass [N, 3] (m, world) of all bodies of each instance at q [N, nq]."""
     b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
@@ -176,7 +176,7 @@ def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
     return c.numpy()
 
 
-@_in_turn_on_cuda
+@in_turn_on_cuda
 def centre_of_mass_velocity(ch: Character, q, qd, device=None) -> np.ndarray:
     """The velocity [N, 3] (m/s, world) of the centre of mass of all bodies of each instance at
     q [N, nq] moving at qd [N, nv] (MuJoCo's subtree_linvel of the world body)."""
@@ -184,6 +184,18 @@ def centre_of_mass_velocity(ch: Character, q, qd, device=None) -> np.ndarray:
     v = b.out(3)
     b.launch(K.centre_of_mass_velocity_kernel, b.vec("qd", qd), v)
     return v.numpy()
+
+
+@in_turn_on_cuda
+def body_motion(ch: Character, q, qd, device=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """In one launch: the world pose [N, nbody, 7] of each body (as forward_kinematics), the
+    centre of mass [N, 3] (m, world; as centre_of_mass) and its velocity [N, 3] (m/s; as
+    centre_of_mass_velocity), for a feedback movement that needs all three at every tick."""
+    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    x, c = b.out(ch.nbody, 7), b.out(6)
+    b.launch(K.body_motion_kernel, b.vec("qd", qd), x, c)
+    c = c.numpy()
+    return x.numpy(), c[:, :3], c[:, 3:]
 
 
 def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device=None) -> np.ndarray:

@@ -263,10 +263,6 @@ class Simulation:
                                  f"got {list(np.shape(times))}")
             if K < 1 or K > S:
                 raise ValueError(f"{who}'{name}': between 1 and max_keys={S} keys per DOF, got {K}")
-            if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
-                raise ValueError(f"{who}'{name}': key times and values must be finite")
-            if np.any(times[:, 0] <= 0) or np.any(np.diff(times, axis=1) <= 0):
-                raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
             dofs.append(k)
             checked.append((times, values))
         W = max(t.shape[1] for t, _ in checked)
@@ -274,7 +270,19 @@ class Simulation:
         for c, (times, values) in enumerate(checked):
             packed[:, c, :times.shape[1]] = times
             packed[:, c, W:W + times.shape[1]] = values
-        st, a, counts = self._st, self._ints, [t.shape[1] for t, _ in checked]
+        # checked as packed, all DOFs at once (a feedback movement uploads every tick): finite and
+        # increasing in float32, as the fit reads them
+        counts = np.array([t.shape[1] for t, _ in checked])
+        finite = np.isfinite(packed).all((0, 2))
+        t = packed[:, :, :W]
+        later = np.arange(1, W)[None] < counts[:, None]  # [dofs, W - 1]: a key after the first
+        ordered = ~((t[:, :, 0] <= 0).any(0) | ((np.diff(t, axis=2) <= 0) & later).any((0, 2)))
+        for c in np.nonzero(~(finite & ordered))[0]:
+            name = ch.dof_names[dofs[c]]
+            if not finite[c]:
+                raise ValueError(f"{who}'{name}': key times and values must be finite (in float32)")
+            raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
+        st, a = self._st, self._ints
         wp.launch(fit_keys_kernel, dim=(n, len(dofs)), device=self.device,
                   inputs=[st.q, st.qd, st.t, a(rows), a(dofs), a(ch.jnt_qposadr[ch.dof_jnt[dofs]]), a(counts),
                           wp.array(packed, dtype=float, device=self.device)],

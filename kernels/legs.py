@@ -1,0 +1,70 @@
+"""The legs' closed-form inverse kinematics (motions/legs.py, ``leg_ik``) in Warp, and the walk's
+swing-leg correction (motions/walk.py, ``Walk._place_swing``) over instances and key times.
+
+Frames and angles as in motions/legs.py: the ankle (X, Y, Z) m from the hip joint in the frame
+of an upright pelvis (X forward, Y left, Z up); the angles (hip_flex, hip_abd, knee_flex,
+ankle_flex, ankle_inv) in rad, the foot level.
+"""
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
+vec5 = wp.types.vector(length=5, dtype=float)
+
+
+@wp.func
+def leg_ik(p: wp.vec3, l1: float, l2: float, sign: float, reach: float):
+    """The angles [5] that put the ankle at p from the hip (``sign`` +1 for the left leg, -1 for
+    the right); an ankle out of reach is put at ``reach`` times l1 + l2 along the same direction."""
+    norm = wp.max(wp.length(p), 1.0e-9)
+    d = wp.clamp(norm, 0.05, reach * (l1 + l2))
+    knee = wp.acos(wp.clamp((d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0, 1.0))
+    vx = -l2 * wp.sin(knee)
+    vz = -l1 - l2 * wp.cos(knee)  # the ankle in the thigh's frame (knee bent)
+    p = p * (d / norm)
+    roll = wp.asin(wp.clamp(p[1] / wp.abs(vz), -1.0, 1.0))  # abduction, as a rotation about +X
+    flex = wp.atan2(p[2], p[0]) - wp.atan2(vz * wp.cos(roll), vx)
+    if flex >= wp.pi:
+        flex -= 2.0 * wp.pi
+    elif flex < -wp.pi:
+        flex += 2.0 * wp.pi
+    # the ankle's two angles that turn the shin's frame back to level (motions/legs.py)
+    cf, sf, cr, sr = wp.cos(flex), wp.sin(flex), wp.cos(roll), wp.sin(roll)
+    ck, sk = wp.cos(knee), wp.sin(knee)
+    t0, t1, t2 = sf, cf * sr, cf * cr  # the pelvis' up in the thigh's frame
+    u0, u2 = ck * t0 - sk * t2, sk * t0 + ck * t2  # and in the shin's
+    return vec5(flex, sign * roll, knee, -wp.atan2(u0, u2), sign * wp.asin(wp.clamp(t1, -1.0, 1.0)))
+
+
+@wp.kernel
+def swing_correction_kernel(pelvis: wp.array(dtype=wp.quat), roll: wp.array(dtype=float),
+                            ankle: wp.array3d(dtype=float), hip_z: wp.array(dtype=float),
+                            place: wp.array(dtype=float), l1: wp.array(dtype=float), l2: wp.array(dtype=float),
+                            swing: wp.array(dtype=int), ramp: wp.array(dtype=float), pitch_share: float,
+                            reach: float, out: wp.array4d(dtype=float)):
+    """out [n, 2 (left, right), K, 5]: the correction (rad) of the swing leg's angles that sends
+    its ankle, planned at ``ankle`` [n, K, 4] (m: X, Y, Z from the hip of an upright pelvis facing
+    the walk's heading, and its height above the ground, at the instance's scale), ``place`` [n]
+    m further left, at the planned height above the ground from the hip's height ``hip_z`` [n]
+    (m, world), for the pelvis tilted by its roll ``roll`` [n] (rad) and ``pitch_share`` of its
+    pitch (from its orientation ``pelvis`` [n], Warp xyzw): leg_ik for the tilted pelvis less
+    leg_ik for the planned one, times ``ramp`` [n]. Zero for the other leg, and for both where
+    ``swing`` [n] (0 left, 1 right) is -1. l1, l2 [n]: the thigh's and the shin's lengths (m)."""
+    i, k = wp.tid()
+    for j in range(2):
+        for c in range(5):
+            out[i, j, k, c] = 0.0
+    j = swing[i]
+    if j < 0:
+        return
+    # the pelvis' tilt without its yaw: its roll, and pitch_share of its pitch
+    pitch = -pitch_share * wp.asin(wp.clamp(wp.quat_rotate(pelvis[i], wp.vec3(1.0, 0.0, 0.0))[2], -1.0, 1.0))
+    tilt = wp.quat_from_axis_angle(wp.vec3(0.0, 1.0, 0.0), pitch) * wp.quat_from_axis_angle(
+        wp.vec3(1.0, 0.0, 0.0), roll[i])
+    a = wp.vec3(ankle[i, k, 0], ankle[i, k, 1], ankle[i, k, 2])
+    walk = wp.vec3(a[0], a[1] + place[i], ankle[i, k, 3] - hip_z[i])
+    sign = 1.0 - 2.0 * float(j)
+    corr = leg_ik(wp.quat_rotate_inv(tilt, walk), l1[i], l2[i], sign, reach) - leg_ik(a, l1[i], l2[i], sign, reach)
+    for c in range(5):
+        out[i, j, k, c] = ramp[i] * corr[c]
