@@ -336,9 +336,10 @@ class Walk(ElementaryMovement):
         wherever the hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
         lower than planned does not leave the foot short of the ground or push it in. The
         correction (the closed-form IK of legs.py for the pelvis so tilted, less that for the
-        plan's upright pelvis) is ramped in over the first SWING_RAMP of the single support, u
-        [n] its share gone; the swing foot of each row is swing [n] (0 left, 1 right, -1 none).
-        The pelvis' yaw off the heading is left to the heading feedback (hip_rot)."""
+        plan's upright pelvis; in a Warp kernel, kernels/legs.py, float32) is ramped in over the
+        first SWING_RAMP of the single support, u [n] its share gone; the swing foot of each row
+        is swing [n] (0 left, 1 right, -1 none). The pelvis' yaw off the heading is left to the
+        heading feedback (hip_rot)."""
         rows = np.arange(len(q))
         side = np.clip(swing, 0, 1)
         ankle = self.plans.ankle[r[:, None], g, side[:, None]] * scale[:, None, None]  # [n, K, 4]
