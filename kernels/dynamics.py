@@ -650,7 +650,8 @@ def make_model(ch, device) -> Model:
 
 def make_data(m: Model, n: int, device, zeroed: bool = True) -> Data:
     """Scratch for a batch of n instances, indexed [element, instance]; zeroed False leaves it
-    uninitialised, for kernels that write what they read (forward_kinematics_kernel).
+    uninitialised, for kernels that write each value before they read it (those of
+    warpanim/dynamics.py; tests/test_dynamics.py runs them on scratch filled with NaN).
 
     On CUDA the memory is element-major (a warp's threads read consecutive addresses); on the
     CPU, where one thread walks the instances in turn, it is instance-major (each instance's

@@ -126,6 +126,39 @@ def test_body_motion_matches_mujoco_in_one_launch(model, rng, device):
     np.testing.assert_allclose(v, wa.dynamics.centre_of_mass_velocity(model, q, qd, device=device), rtol=0, atol=1e-6)
 
 
+def test_batched_functions_read_no_scratch_they_have_not_written(model, rng, device, monkeypatch):
+    """wa.dynamics' functions leave their scratch uninitialised: with it filled with NaN, each
+    gives what it gives on zeroed scratch, to the last bit."""
+    import warp as wp
+    from warpanim.kernels import dynamics as K
+    q, qd, qdd = random_states(model, N, rng)
+    tau, xfrc = rng.normal(size=(N, model.nv)), rng.normal(scale=5.0, size=(N, model.nbody, 6))
+    D = wa.dynamics
+    calls = [lambda: D.inverse_dynamics(model, q, qd, qdd, xfrc=xfrc, device=device),
+             lambda: D.mass_matrix(model, q, device=device),
+             lambda: D.forward_dynamics(model, q, qd, tau, xfrc=xfrc, device=device),
+             lambda: D.hybrid_dynamics(model, q, qd, qdd, xfrc=xfrc, device=device),
+             lambda: D.forward_kinematics(model, q, device=device),
+             lambda: D.centre_of_mass(model, q, device=device),
+             lambda: D.centre_of_mass_velocity(model, q, qd, device=device),
+             lambda: D.body_motion(model, q, qd, device=device)]
+    make_data = K.make_data
+
+    def filled(m, n, dev, zeroed=True):
+        d = make_data(m, n, dev, zeroed=False)
+        for a in vars(d).values():
+            if isinstance(a, wp.array):
+                a.fill_(np.nan if a.dtype is float else a.dtype(*[np.nan] * a.dtype._length_))
+        return d
+    monkeypatch.setattr(K, "make_data", lambda m, n, dev, zeroed=True: make_data(m, n, dev, zeroed=True))
+    want = [call() for call in calls]
+    monkeypatch.setattr(K, "make_data", filled)
+    for w, call in zip(want, calls):
+        got = call()
+        for a, b in zip(w if isinstance(w, tuple) else (w,), got if isinstance(got, tuple) else (got,)):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_external_forces_match_xfrc_applied(model, rng, device):
     q, qd, qdd = random_states(model, N, rng)
     xfrc = rng.normal(scale=20.0, size=(N, model.nbody, 6))

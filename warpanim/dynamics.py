@@ -62,14 +62,16 @@ def _batch(name: str, a, width, n=None) -> np.ndarray:
 class _Batch:
     """One call: the device, the model on it, scratch for N instances and the uploaded inputs."""
 
-    def __init__(self, ch: Character, q, device, zeroed=True):
+    def __init__(self, ch: Character, q, device):
         if not isinstance(ch, Character):
             raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
         self.ch, self.dev = ch, resolve_device(device)
         q = _batch("q", q, ch.nq)
         self.n = q.shape[0]
         self.m = ch.device_model(self.dev)
-        self.d = K.make_data(self.m, self.n, self.dev, zeroed)
+        # uninitialised: every kernel here writes each scratch value before it reads it
+        # (tests/test_dynamics.py runs them on scratch filled with NaN)
+        self.d = K.make_data(self.m, self.n, self.dev, zeroed=False)
         self.q = wp.array(q, dtype=float, device=self.dev)
 
     def vec(self, name, a):
@@ -161,7 +163,7 @@ def hybrid_dynamics(ch: Character, q, qd, qdd, xfrc=None, device=None) -> tuple[
 @in_turn_on_cuda
 def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
     """World pose [N, nbody, 7] of each body (world excluded, MuJoCo's order): xyz (m), quaternion wxyz."""
-    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    b = _Batch(ch, q, device)
     x = b.out(ch.nbody, 7)
     b.launch(K.forward_kinematics_kernel, x)
     return x.numpy()
@@ -170,7 +172,7 @@ def forward_kinematics(ch: Character, q, device=None) -> np.ndarray:
 @in_turn_on_cuda
 def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
     """The centre of mass [N, 3] (m, world) of all bodies of each instance at q [N, nq]."""
-    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    b = _Batch(ch, q, device)
     c = b.out(3)
     b.launch(K.centre_of_mass_kernel, c)
     return c.numpy()
@@ -180,7 +182,7 @@ def centre_of_mass(ch: Character, q, device=None) -> np.ndarray:
 def centre_of_mass_velocity(ch: Character, q, qd, device=None) -> np.ndarray:
     """The velocity [N, 3] (m/s, world) of the centre of mass of all bodies of each instance at
     q [N, nq] moving at qd [N, nv] (MuJoCo's subtree_linvel of the world body)."""
-    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    b = _Batch(ch, q, device)
     v = b.out(3)
     b.launch(K.centre_of_mass_velocity_kernel, b.vec("qd", qd), v)
     return v.numpy()
@@ -191,7 +193,7 @@ def body_motion(ch: Character, q, qd, device=None) -> tuple[np.ndarray, np.ndarr
     """In one launch: the world pose [N, nbody, 7] of each body (as forward_kinematics), the
     centre of mass [N, 3] (m, world; as centre_of_mass) and its velocity [N, 3] (m/s; as
     centre_of_mass_velocity), for a feedback movement that needs all three at every tick."""
-    b = _Batch(ch, q, device, zeroed=False)  # the kernel writes every scratch value it reads
+    b = _Batch(ch, q, device)
     x, c = b.out(ch.nbody, 7), b.out(6)
     b.launch(K.body_motion_kernel, b.vec("qd", qd), x, c)
     c = c.numpy()
