@@ -51,6 +51,7 @@ import warp as wp
 
 import warpanim as wa
 from warpanim._warp import resolve_device
+from warpanim.simulation import cpu_count
 from warpanim.compound import CompoundMovement
 from warpanim.dynamics import centre_of_mass, centre_of_mass_velocity, forward_kinematics, set_down
 from warpanim.motions import library
@@ -355,7 +356,7 @@ def main(argv=None):
     png = None if args.no_results else _plot(plots, pathlib.Path(__file__).with_name("capability.png"))
     if png:
         lines += ["", f"![capability]({png.name})"]
-    name = wp.get_device(dev).name if wp.get_device(dev).is_cuda else "CPU (1 thread)"
+    name = wp.get_device(dev).name if wp.get_device(dev).is_cuda else f"CPU (the step in up to {cpu_count()} threads)"
     report("capability", name, "capability.py", argv, "the built-in humanoid with the motion library (issue 5).",
            lines, not args.no_results)
 

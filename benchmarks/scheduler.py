@@ -30,6 +30,7 @@ import warp as wp
 
 import warpanim as wa
 from warpanim._warp import resolve_device
+from warpanim.simulation import cpu_count
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -118,7 +119,7 @@ def main(argv=None):
                    f"| {max(ts - tb, 0) / ticks * 1e3:.3f} | {starts} | {failed} |")
             lines.append(row)
             print(row, flush=True)
-    name = wp.get_device(dev).name if cuda else "CPU (1 thread)"
+    name = wp.get_device(dev).name if cuda else f"CPU (the step in up to {cpu_count()} threads)"
     what = ("capability.py's walking crowd (library walk, keys recomputed from the state at every tick; "
             "stride, step time and body scale per instance)" if args.movement == "walk" else
             "8 arm movements in sequence of 0.4-0.6 s each")
