@@ -148,7 +148,7 @@ def test_batched_functions_read_no_scratch_they_have_not_written(model, rng, dev
         d = make_data(m, n, dev, zeroed=False)
         for a in vars(d).values():
             if isinstance(a, wp.array):
-                a.fill_(np.nan if a.dtype is float else a.dtype(*[np.nan] * a.dtype._length_))
+                a.fill_(a.dtype(*[np.nan] * a.dtype._length_))  # every component of scalars, vectors, matrices
         return d
     monkeypatch.setattr(K, "make_data", lambda m, n, dev, zeroed=True: make_data(m, n, dev, zeroed=True))
     want = [call() for call in calls]
