@@ -1,5 +1,6 @@
 """The legs' closed-form inverse kinematics (motions/legs.py, ``leg_ik``) in Warp, and the walk's
-swing-leg correction (motions/walk.py, ``Walk._place_swing``) over instances and key times.
+swing-leg correction (``swing_leg_correction``: the walk's keys kernel, kernels/walk.py, calls
+it; ``swing_correction_kernel`` runs it over instances and key times).
 
 Frames and angles as in motions/legs.py: the ankle (X, Y, Z) m from the hip joint in the frame
 of an upright pelvis (X forward, Y left, Z up); the angles (hip_flex, hip_abd, knee_flex,
@@ -37,20 +38,35 @@ def leg_ik(p: wp.vec3, l1: float, l2: float, sign: float, reach: float):
     return vec5(flex, sign * roll, knee, -wp.atan2(u0, u2), sign * wp.asin(wp.clamp(t1, -1.0, 1.0)))
 
 
+@wp.func
+def swing_leg_correction(pelvis: wp.quat, roll: float, ankle: wp.vec4, hip_z: float, place: float, l1: float,
+                         l2: float, sign: float, pitch_share: float, reach: float):
+    """The correction [5] (rad) of a swing leg's angles (``sign`` +1 for the left leg, -1 for the
+    right) that sends its ankle, planned at ``ankle`` (m: X, Y, Z from the hip of an upright
+    pelvis facing the walk's heading, and its height above the ground, at the instance's scale),
+    ``place`` m further left, at the planned height above the ground from the hip's height
+    ``hip_z`` (m, world), for the pelvis tilted by its roll ``roll`` (rad) and ``pitch_share`` of
+    its pitch (from its orientation ``pelvis``, Warp xyzw): leg_ik for the tilted pelvis less
+    leg_ik for the planned one. l1, l2: the thigh's and the shin's lengths (m)."""
+    # the pelvis' tilt without its yaw: its roll, and pitch_share of its pitch
+    pitch = -pitch_share * wp.asin(wp.clamp(wp.quat_rotate(pelvis, wp.vec3(1.0, 0.0, 0.0))[2], -1.0, 1.0))
+    tilt = wp.quat_from_axis_angle(wp.vec3(0.0, 1.0, 0.0), pitch) * wp.quat_from_axis_angle(
+        wp.vec3(1.0, 0.0, 0.0), roll)
+    a = wp.vec3(ankle[0], ankle[1], ankle[2])
+    walk = wp.vec3(a[0], a[1] + place, ankle[3] - hip_z)
+    return leg_ik(wp.quat_rotate_inv(tilt, walk), l1, l2, sign, reach) - leg_ik(a, l1, l2, sign, reach)
+
+
 @wp.kernel
 def swing_correction_kernel(pelvis: wp.array(dtype=wp.quat), roll: wp.array(dtype=float),
                             ankle: wp.array3d(dtype=float), hip_z: wp.array(dtype=float),
                             place: wp.array(dtype=float), l1: wp.array(dtype=float), l2: wp.array(dtype=float),
                             swing: wp.array(dtype=int), ramp: wp.array(dtype=float), pitch_share: float,
                             reach: float, out: wp.array4d(dtype=float)):
-    """out [n, 2 (left, right), K, 5]: the correction (rad) of the swing leg's angles that sends
-    its ankle, planned at ``ankle`` [n, K, 4] (m: X, Y, Z from the hip of an upright pelvis facing
-    the walk's heading, and its height above the ground, at the instance's scale), ``place`` [n]
-    m further left, at the planned height above the ground from the hip's height ``hip_z`` [n]
-    (m, world), for the pelvis tilted by its roll ``roll`` [n] (rad) and ``pitch_share`` of its
-    pitch (from its orientation ``pelvis`` [n], Warp xyzw): leg_ik for the tilted pelvis less
-    leg_ik for the planned one, times ``ramp`` [n]. Zero for the other leg, and for both where
-    ``swing`` [n] (0 left, 1 right) is -1. l1, l2 [n]: the thigh's and the shin's lengths (m)."""
+    """out [n, 2 (left, right), K, 5]: swing_leg_correction of the swing leg (``swing`` [n]: 0
+    left, 1 right) for each instance's pelvis [n] (Warp xyzw), roll [n], ankle [n, K, 4], hip_z
+    [n], place [n], l1, l2 [n], times ``ramp`` [n]. Zero for the other leg, and for both where
+    ``swing`` is -1."""
     i, k = wp.tid()
     for j in range(2):
         for c in range(5):
@@ -58,13 +74,8 @@ def swing_correction_kernel(pelvis: wp.array(dtype=wp.quat), roll: wp.array(dtyp
     j = swing[i]
     if j < 0:
         return
-    # the pelvis' tilt without its yaw: its roll, and pitch_share of its pitch
-    pitch = -pitch_share * wp.asin(wp.clamp(wp.quat_rotate(pelvis[i], wp.vec3(1.0, 0.0, 0.0))[2], -1.0, 1.0))
-    tilt = wp.quat_from_axis_angle(wp.vec3(0.0, 1.0, 0.0), pitch) * wp.quat_from_axis_angle(
-        wp.vec3(1.0, 0.0, 0.0), roll[i])
-    a = wp.vec3(ankle[i, k, 0], ankle[i, k, 1], ankle[i, k, 2])
-    walk = wp.vec3(a[0], a[1] + place[i], ankle[i, k, 3] - hip_z[i])
-    sign = 1.0 - 2.0 * float(j)
-    corr = leg_ik(wp.quat_rotate_inv(tilt, walk), l1[i], l2[i], sign, reach) - leg_ik(a, l1[i], l2[i], sign, reach)
+    corr = swing_leg_correction(pelvis[i], roll[i], wp.vec4(ankle[i, k, 0], ankle[i, k, 1], ankle[i, k, 2],
+                                                            ankle[i, k, 3]),
+                                hip_z[i], place[i], l1[i], l2[i], 1.0 - 2.0 * float(j), pitch_share, reach)
     for c in range(5):
         out[i, j, k, c] = ramp[i] * corr[c]

@@ -5,7 +5,8 @@ Each leg is hip_flex (about -Y), hip_abd (about +X on the left, -X on the right)
 hip_rot and knee_rot at 0; the thigh and the shin are straight segments of lengths l1 (hip to
 knee) and l2 (knee to ankle), taken per variant from the character's body offsets.
 ``leg_ik`` solves that chain in closed form, vectorised over instances; kernels/legs.py has it in
-Warp, for the walk's swing leg at every tick (``swing_correction``).
+Warp, with the walk's swing-leg correction (``swing_correction`` runs that over instances; the
+walk's keys kernel, kernels/walk.py, calls it for each swing leg at every tick).
 """
 
 from __future__ import annotations

@@ -79,6 +79,12 @@ sooner (held to the movement's time, 75 % of 32 survived a forward push of 100 N
 of 256 pushed walks, 35.9 against 41.0 %), and at most MAX_LAG behind it; after the last step it
 runs at twice the rate, so that the walk still ends standing at its nominal duration.
 
+The keys are made on the simulation's device, in one Warp kernel (kernels/walk.py, float32: the
+plan's poses gathered from its tables, uploaded there once, and every correction above) and
+handed to the spline fit as PackedKeys, without a round trip through the host; the host
+computes what each instance needs per tick (the clock, the swing, the velocity error, the
+pelvis' roll), from one launch's bodies and CoM (``wa.dynamics.body_motion``).
+
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
 after the last step closes beside the other foot; follow it with ``stand``.
@@ -92,16 +98,19 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import warp as wp
 
+from warpanim._warp import resolve_device
 from warpanim.conditions import Elapsed, Support
 from warpanim.dynamics import body_motion, centre_of_mass_velocity, forward_kinematics, set_down
-from warpanim.movement import ElementaryMovement
+from warpanim.kernels.walk import WalkTick, walk_keys_kernel
+from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 from warpanim.simulation import cpu_count
 
 from .gait import DT, SHIFT, corrected, rates
-from .legs import JOINTS, SIDE_SIGN, segments, swing_correction
+from .legs import JOINTS, REACH, segments
 
 ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
 LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot",
@@ -116,11 +125,12 @@ CLOCK_TAU, MAX_LAG, MAX_LEAD = 0.2, 0.6, 0.15  # s: the walk's clock runs by 1 -
 # MAX_LAG behind the movement's time and MAX_LEAD ahead of it
 FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is followed this slowly
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
-SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction (_place_swing) ramps in
-SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for (_place_swing)
+SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction ramps in
+SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for
 SWING_HOLD = 0.08  # s: once its swing ends, the correction of a leg's HELD joints decays with this time constant
 CROSS_MAX = 0.08  # m at body scale 1: the farthest foot placement moves a swing foot toward the stance side
 HELD = np.array([j in ("hip_abd", "ankle_inv") for j in JOINTS], float)  # the joints whose correction is held
+COLS = np.array([[DOFS.index(f"{j}_{s}") for j in JOINTS + ("hip_rot",)] for s in "lr"])  # each leg's, for the kernel
 
 
 class GaitPlans:
@@ -137,7 +147,16 @@ class GaitPlans:
     WORKERS = None  # threads planning at once; None: as many as this process has CPUs, at most 8
 
     def __init__(self):
-        self.index, self.rows = {}, []
+        self.index, self.rows, self._tables = {}, [], None
+
+    def tables(self, device):
+        """Q and ankle as Warp arrays on ``device`` (kernels/walk.py), uploaded again only when
+        plans were added or the device changed."""
+        key = (str(device), len(self.rows))
+        if self._tables is None or self._tables[0] != key:
+            self._tables = (key, wp.array(self.Q, dtype=float, device=device),
+                            wp.array(self.ankle, dtype=float, device=device))
+        return self._tables[1:]
 
     def get(self, ch, stride, step, steps):
         """Plan numbers [n] for n instances of character ch (one variant per instance) walking
@@ -266,7 +285,8 @@ class Walk(ElementaryMovement):
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
         chv = state.character
-        x, com, vcom = (a.astype(float) for a in body_motion(chv, q, qd))
+        dev = resolve_device(state.device)  # the simulation's: the keys stay there
+        x, com, vcom = (a.astype(float) for a in body_motion(chv, q, qd, device=dev))
         com = com[:, :2]
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
             state.keep("plan", self.plans.get(chv, params["stride"], params["step"], planned_steps(steps)))
@@ -283,7 +303,6 @@ class Walk(ElementaryMovement):
         clock = self._clock(t, state, r, steps, com, x, goal, scale)
         plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
         g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
-        v = P.Q[r[:, None], g[:, 1:]].astype(float)  # [n, K, dofs]
         swing, u, k = self._swing(r, plan_t[:, 0])
         walking = k >= 0  # the steps have begun
         state.keep("swing", swing)  # for lifted, which the scheduler asks next
@@ -298,54 +317,29 @@ class Walk(ElementaryMovement):
         outward = np.where(swing == 0, 1.0, -1.0)  # the swing foot's outward side, along `side`
         place = outward * np.maximum(outward * place, -CROSS_MAX * scale * u)
         l1, l2, _ = segments(ch, var)
-        col = {d: c for c, d in enumerate(DOFS)}
         roll, rate = _roll(q, qd)
-        give = np.asarray(params["sway"])[:, None] * (roll[:, None] + rate[:, None] * LEADS)  # at each key's time
-        for j, s in enumerate("lr"):
-            sign, stance = SIDE_SIGN[s], walking & (swing != j)  # both legs in double support
-            lean = np.where(stance, sign * shift / (l1 + l2), 0.0)[:, None]
-            v[:, :, col[f"hip_abd_{s}"]] -= lean + np.where((swing == 1 - j)[:, None], sign * give, 0.0)
-            v[:, :, col[f"ankle_inv_{s}"]] -= lean
-            foot = heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7])
-            land = np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX)  # the swing foot to face the heading
-            turn = np.clip(_wrap(goal - foot), -HEADING_MAX, HEADING_MAX)  # the pelvis to face it over the stance foot
-            v[:, :, col[f"hip_rot_{s}"]] += (sign * np.where(swing == j, land * u, np.where(stance, turn, 0.0)))[:, None]
-        # the swing leg's correction; after its swing, that of its sideways joints, decaying
-        held = np.where(swing[:, None, None, None] == np.arange(2)[None, :, None, None],
-                        self._place_swing(ch, q, roll, x, l1, l2, scale, r, g[:, 1:], swing, u, place),
-                        state.kept("held") * np.exp(-since / SWING_HOLD)[:, None, None, None])
-        held[~walking] = 0.0
-        state.keep("held", held * HELD)
-        for j, s in enumerate("lr"):
-            for c, name in enumerate(JOINTS):
-                v[:, :, col[f"{name}_{s}"]] += held[:, j, :, c]
-        T = np.broadcast_to(LEADS, (n, len(LEADS)))
-        out = {d: (T, v[:, :, c]) for c, d in enumerate(DOFS)}
-        arm = 0.5 * np.asarray(params["arms"])[:, None] * (v[:, :, col["hip_flex_r"]] - v[:, :, col["hip_flex_l"]])
-        out["shoulder_flex_l"], out["shoulder_flex_r"] = (T, arm), (T, -arm)
-        return out
-
-    def _place_swing(self, ch, q, roll, x, l1, l2, scale, r, g, swing, u, place):
-        """The correction [n, 2 (left, right), K, len(JOINTS)] (rad) of the swing leg's keyed
-        angles (at plan grid points g [n, K] of plans r [n]; zero for the other leg, and for
-        both where none swings) that sends its ankle where the plan puts it from the hip, moved
-        ``place`` [n] m sideways in the walk frame, in the world: for the pelvis tilted as it is
-        (q [n, nq], roll [n] the pelvis' roll (rad); x [n, nbody, 7] its body poses; l1, l2 [n]
-        the legs' segments (m), scale [n] the body scale; its roll, and SWING_PITCH of its
-        pitch), not upright as planned, and the ankle at the plan's height above the ground,
-        wherever the hip is. So a rolled pelvis does not turn the swing leg with it, and a hip higher or
-        lower than planned does not leave the foot short of the ground or push it in. The
-        correction (the closed-form IK of legs.py for the pelvis so tilted, less that for the
-        plan's upright pelvis; in a Warp kernel, kernels/legs.py, float32) is ramped in over the
-        first SWING_RAMP of the single support, u [n] its share gone; the swing foot of each row
-        is swing [n] (0 left, 1 right, -1 none). The pelvis' yaw off the heading is left to the
-        heading feedback (hip_rot)."""
-        rows = np.arange(len(q))
-        side = np.clip(swing, 0, 1)
-        ankle = self.plans.ankle[r[:, None], g, side[:, None]] * scale[:, None, None]  # [n, K, 4]
-        hip = x[rows, np.array([ch.body_names.index(f"thigh_{s}") for s in "lr"])[side], 2]
-        return swing_correction(q[:, 3:7], roll, ankle, hip, place, l1, l2, swing,
-                                np.minimum(u / SWING_RAMP, 1.0), SWING_PITCH)
+        foot = [heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7]) for s in "lr"]
+        hip = np.array([ch.body_names.index(f"thigh_{s}") for s in "lr"])[np.clip(swing, 0, 1)]  # the swing leg's
+        a = lambda v, dtype=float: wp.array(np.ascontiguousarray(v, np.int32 if dtype is int else np.float32),  # noqa: E731
+                                            dtype=dtype, device=dev)
+        tick = WalkTick()
+        tick.plan, tick.grid, tick.swing, tick.walking = a(r, int), a(g[:, 1:], int), a(swing, int), a(walking, int)
+        tick.u, tick.lean, tick.roll, tick.roll_rate = a(u), a(shift / (l1 + l2)), a(roll), a(rate)
+        tick.sway, tick.arms = a(params["sway"]), a(params["arms"])
+        tick.land = a(np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX))  # the swing foot to face the heading
+        # the pelvis to face it over each stance foot
+        tick.turn = a(np.stack([np.clip(_wrap(goal - y), -HEADING_MAX, HEADING_MAX) for y in foot], 1))
+        tick.pelvis, tick.hip_z, tick.place = a(q[:, [4, 5, 6, 3]], wp.quat), a(x[np.arange(n), hip, 2]), a(place)
+        tick.ramp, tick.decay = a(np.minimum(u / SWING_RAMP, 1.0)), a(np.exp(-since / SWING_HOLD))
+        tick.scale, tick.l1, tick.l2 = a(scale), a(l1), a(l2)
+        K = len(LEADS)
+        keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * K), dtype=float, device=dev)
+        held = wp.empty((n, 2, K, len(JOINTS)), dtype=float, device=dev)
+        wp.launch(walk_keys_kernel, dim=(n, K), device=dev,
+                  inputs=[*P.tables(dev), tick, a(LEADS), a(COLS, int), a(HELD), SWING_PITCH, REACH,
+                          a(state.kept("held"))], outputs=[keys, held])
+        state.keep("held", held.numpy())
+        return PackedKeys(DOFS + ARM_DOFS, keys)
 
     def _clock(self, t, state, r, steps, com, x, goal, scale):
         """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]

@@ -506,7 +506,8 @@ def test_a_swing_legs_sideways_correction_decays_after_its_swing_instead_of_vani
     gets the swing (left) leg's keys corrected; 50 ms later, in the double support, with both
     bodies alike again, its hip_abd and ankle_inv keys still differ by that correction times
     exp(-0.05 / SWING_HOLD), and its other joints' not at all (before, the correction ended with
-    the swing, and the keys jumped back at the touch-down)."""
+    the swing, and the keys jumped back at the touch-down). To the keys' float32 resolution (they
+    are made in a kernel, kernels/walk.py, as the spline fit reads them): 1e-7 rad."""
     from warpanim.motions.legs import JOINTS
     from warpanim.motions.walk import SWING_HOLD
     walk, n = lib["walk"], 2
@@ -524,7 +525,7 @@ def test_a_swing_legs_sideways_correction_decays_after_its_swing_instead_of_vani
         qd[1, 1] = 0.0
     assert np.abs(diff[0][1]).min() > 0.02  # hip_abd: the foot placed farther left
     held = np.isin(JOINTS, ("hip_abd", "ankle_inv"))[:, None]
-    np.testing.assert_allclose(diff[1], np.where(held, diff[0] * np.exp(-0.05 / SWING_HOLD), 0.0), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(diff[1], np.where(held, diff[0] * np.exp(-0.05 / SWING_HOLD), 0.0), rtol=0, atol=1e-7)
 
 
 def test_the_walks_stance_hip_gives_way_to_sway_times_the_pelvis_roll_in_single_support(lib, ch):
@@ -547,6 +548,25 @@ def test_the_walks_stance_hip_gives_way_to_sway_times_the_pelvis_roll_in_single_
         for dof, (_, v) in keys.items():
             want = params["sway"][0] * (0.05 + 0.4 * LEADS) if dof == "hip_abd_r" and swing == 0 else 0.0
             np.testing.assert_allclose(v[0] - v[1], want, rtol=1e-6, atol=1e-12, err_msg=f"{dof} at {t} s")
+
+
+def test_the_walks_arms_swing_against_the_legs_by_arms_times_half_the_hip_flexions_difference(lib, ch):
+    """Mid-swing of the first step, each shoulder_flex key is ``arms`` times half the difference
+    of the keyed hip flexions, against the leg of its side (left: right hip less left), at the
+    same key times as the legs'; arms 0 holds both shoulders at 0."""
+    walk, n = lib["walk"], 2
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    params["arms"][1] = 0.0
+    started, t = _walk_started(walk, ch, params)
+    q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+    keys = walk.keys(t, MovementState(ch, q, qd, None, t, memo=started.memo), params)
+    (T, left), (_, right), (Th, hl), (_, hr) = (keys[d] for d in ("shoulder_flex_l", "shoulder_flex_r", "hip_flex_l",
+                                                                  "hip_flex_r"))
+    np.testing.assert_array_equal(T, Th)
+    assert np.abs(hr - hl)[0].min() > 0.05  # the legs apart mid-swing
+    np.testing.assert_allclose(left, 0.5 * params["arms"][:, None] * (hr - hl), rtol=1e-6)
+    np.testing.assert_array_equal(right, -left)
+    np.testing.assert_array_equal(left[1], 0.0)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):

@@ -258,6 +258,36 @@ def test_clamped_spline_through_keys():
 
 
 
+def test_packed_keys_upload_as_the_same_keys_given_as_a_dict(humanoid, device, rng):
+    """Keys handed over as PackedKeys (already on the device, as a feedback movement's kernel
+    makes them) fit the same splines, to the last bit, as the same keys given as {dof: (times,
+    values)}; as a mapping, PackedKeys reads back those keys."""
+    n, W = 5, 4
+    dofs = ("knee_flex_l", "hip_abd_r", "shoulder_flex_l")
+    times = np.cumsum(rng.uniform(0.01, 0.2, (n, len(dofs), W)), 2)
+    values = rng.uniform(-1.0, 1.0, (n, len(dofs), W))
+    packed = wa.PackedKeys(dofs, wp.array(np.concatenate([times, values], 2).astype(np.float32), dtype=float,
+                                          device=device))
+    q = humanoid.rest_pose().repeat(n, 0)
+    q[:, 7:] += rng.normal(0, 0.2, (n, humanoid.nq - 7))
+    fitted = []
+    for keys in (packed, {d: (times[:, c], values[:, c]) for c, d in enumerate(dofs)}):
+        sim = wa.Simulation(humanoid, n, device=device)
+        sim.set_state(q, np.zeros((n, humanoid.nv)))
+        sim.step(3)
+        sim.upload_keys(np.arange(n), keys)
+        fitted.append([a.numpy() for a in (sim._st.seg_t, sim._st.seg_c, sim._st.seg_n, sim._st.hold, sim._st.end_t)])
+    for a, b in zip(*fitted):
+        np.testing.assert_array_equal(a, b)
+    assert list(packed) == list(dofs) and "knee_flex_r" not in packed
+    np.testing.assert_array_equal(packed["hip_abd_r"][1], values[:, 1].astype(np.float32))
+    sim = wa.Simulation(humanoid, n, device=device)
+    with pytest.raises(ValueError, match=r"packed keys must have shape \[4, 3, 2 W\]"):
+        sim.upload_keys(np.arange(4), packed)
+    with pytest.raises(ValueError, match="free root"):
+        sim.upload_keys(np.arange(n), wa.PackedKeys(("root_x",) + dofs[1:], packed.keys))
+
+
 def test_device_spline_fit_matches_the_float64_reference(humanoid, device, rng):
     """fit_keys_kernel (float32, on the device) against splines.from_state (float64, on the keys
     as uploaded): the same spline from each DOF's state through 1 ... max_keys keys. Evaluated

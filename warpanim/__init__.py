@@ -22,7 +22,7 @@ from . import dynamics, ik
 from .character import Character, CharacterError, load_character
 from .compound import CompoundMovement, Part, StartEnd, StartStart
 from .conditions import All, Any, Condition, ConditionError, Coordinate, Elapsed, Not, Support
-from .movement import ElementaryMovement, MovementError, MovementState
+from .movement import ElementaryMovement, MovementError, MovementState, PackedKeys
 from .movement_file import load_movement
 from .params import Param, ParamError
 from .bvh import BVHError, read_bvh
@@ -49,7 +49,7 @@ def export_usd(results, path, contact=None):
 
 
 __all__ = ["All", "Any", "BVHError", "Character", "CharacterError", "CompoundMovement", "Condition", "ConditionError",
-           "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not",
+           "ContactParams", "Coordinate", "Elapsed", "ElementaryMovement", "MovementError", "MovementState", "Not", "PackedKeys",
            "Param", "ParamError", "Part", "Result", "Scene", "SceneError", "Scheduler", "Simulation", "StartEnd", "StartStart", "Support", "SweepError", "SweepSpec",
            "dynamics", "export_bvh", "ik", "export_usd", "load_character", "load_map", "load_movement", "load_scene", "parse_sweep", "read_bvh", "retarget", "run", "sweep"]
 __version__ = "0.1.0"

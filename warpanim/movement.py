@@ -40,11 +40,16 @@ A movement whose swing changes while it runs (a walk: left foot, then right) say
 start and at every feedback tick which of its swing groups it lifts now: ``lifted(t, state,
 params)`` returns [n, len(swing)] bool (None, the default: all of them). The scheduler asks it
 right after ``keys``, with the same state, so it may read what ``keys`` kept.
+A feedback movement that computes its keys in a Warp kernel (the library's walk) may return
+them as ``PackedKeys`` on ``state.device`` (the simulation's), in the layout the spline fit
+reads: the upload then takes them where they are, without a round trip through the host.
 
 Movements written as TOML files are loaded by ``warpanim.load_movement`` (movement_file.py).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -61,17 +66,45 @@ class MovementError(ValueError):
 _CHARACTER = ("character",)  # the memo's key for MovementState.character: keep() takes str names, never a tuple
 
 
+class PackedKeys(Mapping):
+    """Keys of D DOFs for n instances, already in a Warp array: ``keys`` [n, D, 2 W] (float32),
+    per instance and DOF the W key times (s from now, > 0 and increasing), then the W values (rad
+    or m), as Simulation.upload_keys packs {dof: (times, values)}; ``dofs`` [D] their names.
+    The upload does not check them on the host: times out of order make a wrong spline, and a
+    value that is not finite breaks only its instance (the step marks it failed). As a mapping
+    it reads {dof: (times [n, W], values [n, W])} from the device, once, for inspection."""
+
+    def __init__(self, dofs, keys):
+        self.dofs, self.keys, self._host = tuple(dofs), keys, None
+
+    def __getitem__(self, dof):
+        if dof not in self.dofs:
+            raise KeyError(dof)
+        if self._host is None:
+            self._host = self.keys.numpy()
+        c, W = self.dofs.index(dof), self._host.shape[2] // 2
+        return self._host[:, c, :W], self._host[:, c, W:]
+
+    def __iter__(self):
+        return iter(self.dofs)
+
+    def __len__(self):
+        return len(self.dofs)
+
+
 class MovementState:
     """The state of the n instances a movement is computed for: q [n, nq], qd [n, nv],
     support [n, nsp] (bool), time [n] (s), rows [n] (their instance numbers, so that
     ``character`` is each one's own variant); ``p(dof)`` and ``v(dof)`` read one DOF [n].
     A feedback movement keeps per-instance values from one tick to the next with ``keep(name,
-    values)`` and reads them back with ``kept(name)`` (held per movement and Scheduler)."""
+    values)`` and reads them back with ``kept(name)`` (held per movement and Scheduler).
+    ``device``: the simulation's (None: Warp's default), where a movement's kernels run."""
 
-    def __init__(self, ch, q, qd, support, time, rows=None, memo=None):
+    def __init__(self, ch, q, qd, support, time, rows=None, memo=None, device=None):
         self.ch, self.q, self.qd, self.support, self.time = ch, q, qd, support, time
         self.rows = np.arange(len(q)) if rows is None else np.asarray(rows)
         self.memo = {} if memo is None else memo
+        self.device = device
 
     def keep(self, name: str, values) -> None:
         """Keep values [n, ...] of these instances under ``name`` for later ticks."""

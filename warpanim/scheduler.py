@@ -232,7 +232,7 @@ class Scheduler:
         node = self.movement.nodes[b]
         m, n = node.movement, len(rows)
         params = {k: v[rows] for k, v in self.node_params[b].items()}
-        state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b])
+        state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b], self.sim.device)
         keys = self._keys(node, np.zeros(n), state, params)
         self.sim.upload_keys(rows, keys, owner=f"movement '{node.path}'")
         self._lift(node, np.zeros(n), state, params)
@@ -274,7 +274,7 @@ class Scheduler:
             q, qd, support, time = self.sim.rows_state(rows)
             params = {k: v[rows] for k, v in self.node_params[b].items()}
             t = (now - self.start_step[rows, b]) * self.sim.dt
-            state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b])
+            state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b], self.sim.device)
             keys = self._keys(node, t, state, params)
             self.sim.upload_keys(rows, keys, owner=f"movement '{node.path}'")
             self._lift(node, t, state, params)

@@ -24,6 +24,7 @@ import warp as wp
 from ._warp import resolve_device
 from .character import Character
 from .dynamics import _batch
+from .movement import PackedKeys
 from .kernels.contact import Contact
 from .kernels.dynamics import make_data
 from .kernels.conditions import Programs, Slots
@@ -237,20 +238,27 @@ class Simulation:
         nq, nv = ch.nq, ch.nv
         return (a[:, :nq], a[:, nq:nq + nv], a[:, nq + nv:nq + nv + len(ch.support_point_names)] > 0.5, a[:, -1])
 
-    def upload_keys(self, rows: np.ndarray, keys: dict, owner: str = ""):
-        """Ideal trajectories {dof: (times, values)} (see set_keys) for instances ``rows``, fitted
-        on the device from their state now (kernels/splines.py: fit_keys_kernel): one upload, one
-        launch."""
+    def upload_keys(self, rows: np.ndarray, keys, owner: str = ""):
+        """Ideal trajectories {dof: (times, values)} (see set_keys), or PackedKeys, for instances
+        ``rows``, fitted on the device from their state now (kernels/splines.py: fit_keys_kernel):
+        one upload, one launch."""
         ch, n, S = self.ch, len(rows), self.max_keys
         if n == 0 or not keys:
             return
         who = f"{owner}: " if owner else ""
+        if isinstance(keys, PackedKeys):
+            packed, W = keys.keys, keys.keys.shape[2] // 2
+            if packed.shape[:2] != (n, len(keys.dofs)) or not 1 <= W <= S:
+                raise ValueError(f"{who}packed keys must have shape [{n}, {len(keys.dofs)}, 2 W], W from 1 to "
+                                 f"max_keys={S}, got {list(packed.shape)}")
+            if packed.device != wp.get_device(self.device):
+                packed = wp.clone(packed, device=self.device)
+            self._fit(rows, [self._actuated(d, who) for d in keys.dofs], np.full(len(keys.dofs), W), packed)
+            return
         dofs, checked = [], []
         for dof, (times, values) in keys.items():
-            k = ch.dof_index(dof)
+            k = self._actuated(dof, who)
             name = ch.dof_names[k]
-            if ch.jnt_type[ch.dof_jnt[k]] == 0:
-                raise ValueError(f"{who}DOF '{name}' belongs to the free root, which is unactuated")
             values, times = np.asarray(values, float), np.asarray(times, float)
             if values.ndim == 1:
                 values = np.broadcast_to(values, (n, len(values)))
@@ -282,10 +290,21 @@ class Simulation:
             if not finite[c]:
                 raise ValueError(f"{who}'{name}': key times and values must be finite (in float32)")
             raise ValueError(f"{who}'{name}': key times must be > 0 (s from now) and strictly increasing")
-        st, a = self._st, self._ints
-        wp.launch(fit_keys_kernel, dim=(n, len(dofs)), device=self.device,
-                  inputs=[st.q, st.qd, st.t, a(rows), a(dofs), a(ch.jnt_qposadr[ch.dof_jnt[dofs]]), a(counts),
-                          wp.array(packed, dtype=float, device=self.device)],
+        self._fit(rows, dofs, counts, wp.array(packed, dtype=float, device=self.device))
+
+    def _actuated(self, dof, who) -> int:
+        """The index of a DOF that muscles drive; a clear error for the free root's."""
+        k = self.ch.dof_index(dof)
+        if self.ch.jnt_type[self.ch.dof_jnt[k]] == 0:
+            raise ValueError(f"{who}DOF '{self.ch.dof_names[k]}' belongs to the free root, which is unactuated")
+        return k
+
+    def _fit(self, rows, dofs, counts, packed: wp.array):
+        """The spline fit of keys packed [n, D, 2 W] (on this device) for DOFs dofs [D] with counts [D]."""
+        st, a, dofs = self._st, self._ints, np.asarray(dofs)
+        wp.launch(fit_keys_kernel, dim=(len(rows), len(dofs)), device=self.device,
+                  inputs=[st.q, st.qd, st.t, a(rows), a(dofs), a(self.ch.jnt_qposadr[self.ch.dof_jnt[dofs]]), a(counts),
+                          packed],
                   outputs=[st.seg_t, st.seg_c, st.seg_n, st.hold, st.end_t])
 
     def _ints(self, x) -> wp.array:
