@@ -25,7 +25,7 @@ class WalkTick:
     swing: wp.array(dtype=int)  # [n] the swinging leg, -1 none
     walking: wp.array(dtype=int)  # [n] 1 once the steps have begun
     u: wp.array(dtype=float)  # [n] share of the single support gone
-    lean: wp.array(dtype=float)  # [n] rad: the stance legs' hip_abd and ankle_inv turn, times the side's sign
+    lean: wp.array(dtype=float)  # [n] rad: the stance legs' hip_abd and ankle_inv turned by -lean (left), +lean (right)
     roll: wp.array(dtype=float)  # [n] rad: the pelvis' roll (left side up)
     roll_rate: wp.array(dtype=float)  # [n] rad/s
     sway: wp.array(dtype=float)  # [n] the stance hip's give to the roll
