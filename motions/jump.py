@@ -102,13 +102,13 @@ class Jump(ElementaryMovement):
         l1, l2, hip_y = segments(ch, var)
         L1, L2 = l1[:, None], l2[:, None]
         height = np.minimum(np.sqrt(L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * np.cos(bend)), REACH * (L1 + L2))
-        x = forward_kinematics(ch, q).astype(float)
+        x = forward_kinematics(ch, q, device=state.device).astype(float)
         # the balance damps the root's velocity, from the touch-down the CoM's: the trunk's lean and
         # straightening in the landing move the root about the CoM (docs/motions.md, `jump`)
         landed = t >= down
         v = qd[:, :2]
         if landed.any():
-            v = np.where(landed[:, None], centre_of_mass_velocity(ch, q, qd)[:, :2], v)
+            v = np.where(landed[:, None], centre_of_mass_velocity(ch, q, qd, device=state.device)[:, :2], v)
         pelvis = balanced_pelvis(ch, x, v, var, params["kp"], params["kd"], BALANCE_AT)
         com = centre_of_mass(ch, x, var)  # the feet in the air: their middle below the capture point
         h = np.maximum(com[:, 2] - x[:, ch.body_names.index("foot_l"), 2], 0.1)

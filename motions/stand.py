@@ -57,7 +57,7 @@ class Stand(ElementaryMovement):
         ch, n = state.character, len(state.q)
         q, qd = state.q.astype(float), state.qd.astype(float)
         var = np.arange(n) % ch.num_variants
-        x = forward_kinematics(ch, q).astype(float)  # [n, nbody, 7]
+        x = forward_kinematics(ch, q, device=state.device).astype(float)  # [n, nbody, 7], on the simulation's device
         l1, l2, _ = segments(ch, var)
         pelvis = balanced_pelvis(ch, x, qd, var, params["kp"], params["kd"])
         T = np.full((n, 1), LEAD)

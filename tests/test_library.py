@@ -147,6 +147,34 @@ def test_point_aims_the_straight_arm_in_the_asked_direction(lib, ch):
     assert np.abs(d - want).max() < 0.005, (d, want)  # IK converges to 1 mm; the shoulder offset in point.toml is rounded
 
 
+def test_the_feedback_movements_compute_the_kinematics_on_the_states_device(lib, ch, device, monkeypatch):
+    """stand, jump and walk compute their state's kinematics on MovementState.device (the
+    simulation's, which the Scheduler passes), not on Warp's default device."""
+    import warpanim.motions.jump as jump_module
+    import warpanim.motions.stand as stand_module
+    import warpanim.motions.walk as walk_module
+    seen = []
+    for module, names in ((stand_module, ("forward_kinematics",)),
+                          (jump_module, ("forward_kinematics", "centre_of_mass_velocity")),
+                          (walk_module, ("body_motion",))):  # the walk's per-tick kinematics (not its planning)
+        for name in names:
+            def spy(*args, _f=getattr(module, name), _name=name, device=None, **kwargs):
+                seen.append((_name, device))
+                return _f(*args, device=device, **kwargs)
+            monkeypatch.setattr(module, name, spy)
+    from warpanim.dynamics import set_down
+    n = 2
+    q = set_down(ch, np.repeat(ch.rest_pose(), n, 0), 5e-4)
+    for name, times in (("stand", [0.0]), ("jump", [0.0, 2.0]), ("walk", [0.0])):  # the jump at 2 s: landed
+        m, memo = lib[name], {}
+        for t in times:
+            state = MovementState(ch, q, np.zeros((n, ch.nv)), np.ones((n, len(ch.support_point_names)), bool),
+                                  np.full(n, t), memo=memo, device=device)
+            m.keys(np.full(n, t), state, {p.name: np.full(n, p.default, float) for p in m.params})
+    assert {name for name, _ in seen} == {"forward_kinematics", "centre_of_mass_velocity", "body_motion"}
+    assert all(d == device for _, d in seen), seen
+
+
 def test_standing_balanced_beside_a_gesture_keeps_the_humanoid_up(lib, ch, device):
     """A wave alone topples the humanoid whose legs hold the pose by keys (the arm's swing tips
     it); with stand on its own track, all stay upright through the wave. Both start standing on
