@@ -1,5 +1,7 @@
 """The motion library (motions/): its movements, `warpanim motions`, transition synthesis."""
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -641,3 +643,16 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     np.testing.assert_allclose(got, expect, atol=1e-6)
     np.testing.assert_allclose(state.kept("footing"), lead * P.half[r] / P.T[r], atol=1e-7)
     np.testing.assert_allclose(state.kept("clock"), got)
+
+
+def test_the_push_oracles_hooks_still_apply_to_the_walk():
+    """benchmarks/push_oracle/hooks.patch (the oracle's hooks, docs/motions.md) applies to the
+    installed walk, so the oracle's command still runs; and the copy it makes has the hooks."""
+    import importlib.util
+    path = pathlib.Path(__file__).parents[1] / "benchmarks" / "push_oracle" / "oracle.py"
+    spec = importlib.util.spec_from_file_location("push_oracle", path)
+    oracle = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(oracle)
+    lib = oracle.patched_library()
+    assert 'getattr(self, "oracle", None)' in (lib / "warpanim" / "motions" / "walk.py").read_text()
+    assert "place_x: wp.array(dtype=float)" in (lib / "warpanim" / "kernels" / "walk.py").read_text()
