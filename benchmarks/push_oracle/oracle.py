@@ -22,7 +22,8 @@ hooks in the walk set per copy 14 numbers and one switch:
 The cross-entropy method refines them per case: each iteration samples n settings about the case's
 mean, keeps the best eighth by the time upright after the push's start (capability.py's upright
 test, read every 0.1 s, capped at 3 s), and sets the next mean and spread from them. A setting
-upright 3 s after the push "stands". The walk's own setting is the second copy of the first
+"stands" if it is still upright when the run ends, 3 s after the latest push of the run began (so
+at least 3 s after its own). The walk's own setting is the second copy of the first
 iteration ("as it is"). This is an open-loop search with the push known in advance: a bound on
 what tuning the walk's terms per push can give, not on every controller.
 
@@ -120,7 +121,8 @@ def main(argv=None):
     t_end = float(cap.TICK * np.ceil((start.max() + cap.AFTER_S) / cap.TICK))
 
     def upright_for(X, H):
-        """s upright after the push's start [n] (at most AFTER_S), for settings X [n, 14], switches H [n]."""
+        """s upright after the push's start [n] (at most AFTER_S) and whether still upright at the run's end
+        [n], for settings X [n, 14] and switches H [n]."""
         sim = wa.Simulation(ch, n, device=dev, contact=cap.CONTACT)
         sim.set_state(cap.set_down(ch, ch.rest_pose(), cap.STANDING_DEPTH), np.zeros((n, ch.nv)))
         sched = wa.Scheduler(sim, lib["walk_steps"], tick=cap.TICK, params={
@@ -137,7 +139,7 @@ def main(argv=None):
             sched.run(duration=0.1)
             t += 0.1
             fall[~cap.upright(sim) & ~np.isfinite(fall)] = t
-        return np.minimum(fall - start, cap.AFTER_S)
+        return np.minimum(fall - start, cap.AFTER_S), np.isinf(fall)
 
     as_is = np.zeros(C)
     best, stood_max, stood_last = np.zeros(C), np.zeros(C), np.zeros(C)
@@ -149,10 +151,11 @@ def main(argv=None):
         X[first], H[first] = mu, p_hold >= 0.5  # each case's mean
         if it == 0:
             X[first + 1], H[first + 1] = base, False  # the walk as it is
-        f = upright_for(X, H).reshape(C, m)
+        f, up = upright_for(X, H)
+        f = f.reshape(C, m)
         if it == 0:
             as_is = f[:, 1].copy()
-        stood = (f >= cap.AFTER_S - 1e-9).mean(1)
+        stood = up.reshape(C, m).mean(1)
         stood_max, stood_last, best = np.maximum(stood_max, stood), stood, np.maximum(best, f.max(1))
         k = max(2, int(round(ELITE * m)))
         for c in range(C):
@@ -173,7 +176,7 @@ def main(argv=None):
            f"{args.force:g} N x {cap.PUSH_S:g} s at the torso; gait stride {args.stride:g} m, step {args.step:g} s "
            f"(made similar to each scale); {m} copies per case, {args.iters} iterations of the cross-entropy method "
            f"over the walk's terms from the push's start (the script's docstring). A setting stands if upright "
-           f"{cap.AFTER_S:g} s after the push began. Cases with a setting that stands: {saved} of {C}. The peer is "
+           f"at the run's end, {cap.AFTER_S:g} s after the latest push began. Cases with a setting that stands: {saved} of {C}. The peer is "
            "the walk as it is, in the same run.", lines, not args.no_results)
 
 
