@@ -91,15 +91,15 @@ def main(argv=None):
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
 
-    lib = patched_library()
-    sys.path.insert(0, str(lib))
+    hooked = patched_library()
+    sys.path.insert(0, str(hooked))
     sys.path.insert(0, str(HERE.parent))
     import warp as wp
     wp.config.quiet = True
     import capability as cap
     import warpanim as wa
     from report import report
-    assert pathlib.Path(wa.__file__).is_relative_to(lib), wa.__file__  # the patched copy
+    assert pathlib.Path(wa.__file__).is_relative_to(hooked), wa.__file__  # the patched copy
     from warpanim._warp import resolve_device
 
     dev = resolve_device(args.device)
@@ -176,8 +176,8 @@ def main(argv=None):
            f"{args.force:g} N x {cap.PUSH_S:g} s at the torso; gait stride {args.stride:g} m, step {args.step:g} s "
            f"(made similar to each scale); {m} copies per case, {args.iters} iterations of the cross-entropy method "
            f"over the walk's terms from the push's start (the script's docstring). A setting stands if upright "
-           f"at the run's end, {cap.AFTER_S:g} s after the latest push began. Cases with a setting that stands: {saved} of {C}. The peer is "
-           "the walk as it is, in the same run.", lines, not args.no_results)
+           f"at the run's end, {cap.AFTER_S:g} s after the latest push began. Cases with a setting that stands: "
+           f"{saved} of {C}. The peer is the walk as it is, in the same run.", lines, not args.no_results)
 
 
 if __name__ == "__main__":
