@@ -168,6 +168,13 @@ def walk(n, dev, distance, comp=None, keys_only=False):
     return arrived, best, stride / 2 / step / np.sqrt(scale)
 
 
+def push_start(scale, step, phase):
+    """When each walk is pushed (s after its start) [n]: at gait phase ``phase`` [n] (of PHASES per
+    cycle, 0 the start of the left swing) in its third gait cycle (steps 4 and 5), for body scale
+    ``scale`` [n] and step time ``step`` [n] (s); the walk's start takes sqrt(scale) times WALK_T0."""
+    return WALK_T0 * np.sqrt(scale) + (4 + 2 * phase / PHASES) * step
+
+
 def push(n_phase, dev, force, comp=None):
     """Share [DIRECTIONS, PHASES] upright AFTER_S after a push of force (N) during the walk
     (walk_steps of 12 steps), in the third of its gait cycles (steps 4 and 5); the share
@@ -180,7 +187,7 @@ def push(n_phase, dev, force, comp=None):
     d = np.repeat(np.arange(DIRECTIONS), PHASES * n_phase)
     ph = np.tile(np.repeat(np.arange(PHASES), n_phase), DIRECTIONS)
     ang = 2 * np.pi * d / DIRECTIONS
-    start = WALK_T0 * np.sqrt(scale) + (4 + 2 * ph / PHASES) * step  # the walk's start takes sqrt(scale) times WALK_T0
+    start = push_start(scale, step, ph)
     if force > 0:
         sim.push("torso", force * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), start, PUSH_S)
     ended, seen, left = np.full((n, 3), np.nan), np.zeros(n, bool), start + PUSH_S

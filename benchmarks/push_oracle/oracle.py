@@ -113,7 +113,7 @@ def main(argv=None):
     lib = cap.library()
     walk = lib["walk"]
     ch = wa.load_character("humanoid").with_variants(body_scale=scales)
-    start = cap.WALK_T0 * np.sqrt(scales) + (4 + 2 * phases / cap.PHASES) * args.step * np.sqrt(scales)  # s
+    start = cap.push_start(scales, args.step * np.sqrt(scales), phases)
     ang = np.radians(dirs)
     base = np.array([BASE.get(k, 0.0) for k in NAMES])
     mu, sd = np.repeat(base[None], C, 0), np.repeat(np.array(SPREAD)[None], C, 0)
