@@ -79,11 +79,15 @@ sooner (held to the movement's time, 75 % of 32 survived a forward push of 100 N
 of 256 pushed walks, 35.9 against 41.0 %), and at most MAX_LAG behind it; after the last step it
 runs at twice the rate, so that the walk still ends standing at its nominal duration.
 
-The keys are made on the simulation's device, in one Warp kernel (kernels/walk.py, float32: the
-plan's poses gathered from its tables, uploaded there once, and every correction above) and
-handed to the spline fit as PackedKeys, without a round trip through the host; the host
-computes what each instance needs per tick (the clock, the swing, the velocity error, the
-pelvis' roll), from one launch's bodies and CoM (``wa.dynamics.body_motion``).
+A tick runs on the simulation's device, in two Warp kernels (kernels/walk.py, float32), from
+the state gathered there (MovementState.on_device) and one launch's bodies and CoM
+(``wa.dynamics.body_motion_on_device``): ``walk_tick_kernel`` computes what each instance needs
+(the clock, the swing, the velocity error, the pelvis' roll and heading) from its walker record,
+kept there from tick to tick (the plan, the heading, the parameters, the clock, the footing, the
+held correction); ``walk_keys_kernel`` makes the keys from the plan's poses, gathered from its
+tables (uploaded there once per new plans), and every correction above, and hands them to the
+spline fit as PackedKeys. The host starts the walkers (their plans and records) and reads back
+only the swing [n], for ``lifted``.
 
 Its swing alternates: ``lifted`` names the plan's swing foot in each single support, so that
 inverse dynamics leaves that foot's contact out (ElementaryMovement.swing). It ends one second
@@ -102,11 +106,12 @@ import warp as wp
 
 from warpanim._warp import resolve_device
 from warpanim.conditions import Elapsed, Support
-from warpanim.dynamics import body_motion, centre_of_mass_velocity, forward_kinematics, set_down
-from warpanim.kernels.walk import WalkTick, walk_keys_kernel
+from warpanim.dynamics import body_motion_on_device, centre_of_mass_velocity, forward_kinematics, set_down
+from warpanim.kernels.walk import (WalkLaws, WalkPlans, Walkers, WalkTick, start_walkers_kernel, walk_keys_kernel,
+                                   walk_tick_kernel)
 from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
-from warpanim.rotations import heading, qrot
+from warpanim.rotations import heading
 from warpanim.simulation import cpu_count
 
 from .gait import DT, SHIFT, corrected, rates
@@ -117,7 +122,7 @@ LEG_DOFS = tuple(f"{j}_{s}" for s in "lr" for j in ("hip_flex", "hip_abd", "hip_
                                                      "ankle_flex", "ankle_inv"))
 DOFS = LEG_DOFS + ("spine_flex", "spine_bend", "spine_rot")  # the plan's columns
 LEADS = 0.02 * np.arange(1, 9)  # s: each tick keys the poses this far ahead
-PLANNED, CYCLE, TAIL = 10, 4, 4  # steps planned at most; the first of the two repeated; steps after them
+PLANNED = 10  # steps planned at most (kernels/walk.py: CYCLE, the first of the two repeated; TAIL, steps after them)
 SETTLE = 0.3  # s standing at the start before the weight shift
 END = 1.0  # s after the last step
 HEADING_MAX = 0.25  # rad
@@ -131,6 +136,16 @@ SWING_HOLD = 0.08  # s: once its swing ends, the correction of a leg's HELD join
 CROSS_MAX = 0.08  # m at body scale 1: the farthest foot placement moves a swing foot toward the stance side
 HELD = np.array([j in ("hip_abd", "ankle_inv") for j in JOINTS], float)  # the joints whose correction is held
 COLS = np.array([[DOFS.index(f"{j}_{s}") for j in JOINTS + ("hip_rot",)] for s in "lr"])  # each leg's, for the kernel
+BODIES = ("foot_l", "foot_r", "thigh_l", "thigh_r")  # whose poses the tick reads
+# kernels/walk.py's per-instance records (name, dtype, shape past the instance) and per-tick terms
+WALKER_FIELDS = (("plan", int, ()), ("steps", int, ()), ("goal", float, ()), ("origin", wp.vec2, ()),
+                 ("scale", float, ()), ("l1", float, ()), ("l2", float, ()), ("kd", float, ()), ("kf", float, ()),
+                 ("recover", float, ()), ("sway", float, ()), ("arms", float, ()), ("clock", float, ()),
+                 ("ticked", float, ()), ("footing", float, ()), ("held", float, (2, len(LEADS), len(JOINTS))))
+TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), ("u", float, ()),
+               ("lean", float, ()), ("roll", float, ()), ("roll_rate", float, ()), ("land", float, ()),
+               ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()), ("place", float, ()),
+               ("ramp", float, ()), ("decay", float, ()))
 
 
 class GaitPlans:
@@ -150,13 +165,17 @@ class GaitPlans:
         self.index, self.rows, self._tables = {}, [], None
 
     def tables(self, device):
-        """Q and ankle as Warp arrays on ``device`` (kernels/walk.py), uploaded again only when
-        plans were added or the device changed."""
+        """The plans' tables as kernels/walk.py's WalkPlans on ``device``, uploaded again only
+        when plans were added or the device changed."""
         key = (str(device), len(self.rows))
         if self._tables is None or self._tables[0] != key:
-            self._tables = (key, wp.array(self.Q, dtype=float, device=device),
-                            wp.array(self.ankle, dtype=float, device=device))
-        return self._tables[1:]
+            P = WalkPlans()
+            f = lambda v, dtype=float: _array(v, device, dtype)  # noqa: E731
+            P.Q, P.ankle, P.vy, P.cx = f(self.Q), f(self.ankle), f(self.vy), f(self.cx)
+            P.t0, P.T, P.Tss, P.half, P.foot0 = f(self.t0), f(self.T), f(self.Tss), f(self.half), f(self.foot0)
+            P.N, P.glen, P.dt = f(self.N, int), f(self.len, int), DT
+            self._tables = (key, P)
+        return self._tables[1]
 
     def get(self, ch, stride, step, steps):
         """Plan numbers [n] for n instances of character ch (one variant per instance) walking
@@ -250,132 +269,84 @@ class Walk(ElementaryMovement):
     feedback = True
 
     def __init__(self):
-        self.plans = GaitPlans()
+        self.plans, self._constants = GaitPlans(), {}
 
     def duration(self, params):
         return SETTLE + SHIFT + np.asarray(params["steps"]) * np.asarray(params["step"]) + END
 
-    def _plan_time(self, u, r, steps):
-        """Plan times [n, K] for walk times u [n, K] (s since the start, at the plan's scale) of
-        instances on plans r [n] walking ``steps`` [n]: steps past the plan's CYCLE repeat its two
-        steps there; and how many steps the walk is ahead of the plan's poses there [n, K]."""
-        P = self.plans
-        t0, T, N = P.t0[r, None], P.T[r, None], P.N[r, None]
-        S = np.asarray(steps)[:, None]
-        k = np.floor((u - t0) / T)
-        tau = u - t0 - k * T
-        repeat = (S > N) & (k >= CYCLE + 2) & (k < S - TAIL)
-        pk = np.where(repeat, CYCLE + k % 2, np.where(k >= S - TAIL, k - (S - N), k))
-        plan_t = np.where(k < 0, u, np.where(k >= S, t0 + N * T + (u - t0 - S * T), t0 + pk * T + tau))
-        return plan_t, np.where(k < 0, 0, np.where(k >= S, S - N, k - pk))
-
-    def _swing(self, r, plan_t):
-        """At plan times plan_t [n] of plans r [n]: the swing foot [n] (0 left, 1 right, -1 none),
-        the share of the single support gone [n], and the plan's step under way [n] (-1 before
-        the first)."""
-        P = self.plans
-        k = np.floor((plan_t - P.t0[r]) / P.T[r])
-        tau = plan_t - P.t0[r] - k * P.T[r]
-        single = (k >= 0) & (k < P.N[r]) & (tau < P.Tss[r])
-        return np.where(single, k % 2, -1).astype(int), np.clip(tau / P.Tss[r], 0.0, 1.0), k
-
     def keys(self, t, state, params):
-        ch, n = state.ch, len(state.q)
-        q, qd = state.q.astype(float), state.qd.astype(float)
-        var = state.rows % ch.num_variants
-        steps = np.asarray(params["steps"], int)
-        chv = state.character
-        dev = resolve_device(state.device)  # the simulation's: the keys stay there
-        x, com, vcom = (a.astype(float) for a in body_motion(chv, q, qd, device=dev))
-        com = com[:, :2]
+        n, dev = len(state.rows), resolve_device(state.device)  # the simulation's: the keys stay there
+        x, com = body_motion_on_device(state.character, state.on_device(), device=dev)
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
-            state.keep("plan", self.plans.get(chv, params["stride"], params["step"], planned_steps(steps)))
-            state.keep("heading", heading(q[:, 3:7]))
-            state.keep("origin", com)
-            state.keep("clock", np.zeros(n))
-            state.keep("ticked", np.zeros(n))
-            state.keep("footing", np.zeros(n))
-            state.keep("held", np.zeros((n, 2, len(LEADS), len(JOINTS))))
-        r, goal, P = state.kept("plan"), state.kept("heading"), self.plans
-        scale = ch.body_scale[var]
-        ts = np.sqrt(scale)  # the plan's time scale
-        since = t - state.kept("ticked")  # s since the last tick
-        clock = self._clock(t, state, r, steps, com, x, goal, scale)
-        plan_t, _ = self._plan_time((clock[:, None] + np.concatenate([[0.0], LEADS])) / ts[:, None], r, steps)
-        g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r, None] - 1)
-        swing, u, k = self._swing(r, plan_t[:, 0])
-        walking = k >= 0  # the steps have begun
-        state.keep("swing", swing)  # for lifted, which the scheduler asks next
-        yaw = heading(q[:, 3:7])
-        side = np.stack([-np.sin(goal), np.cos(goal)], 1)  # the walk frame's left
-        vy = (vcom[:, :2] * side).sum(1)
-        drift = vy - ts * P.vy[r, g[:, 0]]  # m/s, the CoM's sideways velocity off the plan
-        shift = -np.asarray(params["kd"]) * drift  # m, the pelvis sideways
-        # m: the swing foot sideways (walk frame) toward the drift, steeper beyond RECOVER_FROM
-        beyond = np.sign(drift) * np.maximum(np.abs(drift) - RECOVER_FROM, 0.0)
-        place = (np.asarray(params["kf"]) * drift + np.asarray(params["recover"]) * beyond) * u
-        outward = np.where(swing == 0, 1.0, -1.0)  # the swing foot's outward side, along `side`
-        place = outward * np.maximum(outward * place, -CROSS_MAX * scale * u)
-        l1, l2, _ = segments(ch, var)
-        roll, rate = _roll(q, qd)
-        foot = [heading(x[:, ch.body_names.index(f"foot_{s}"), 3:7]) for s in "lr"]
-        hip = np.array([ch.body_names.index(f"thigh_{s}") for s in "lr"])[np.clip(swing, 0, 1)]  # the swing leg's
-        a = lambda v, dtype=float: wp.array(np.ascontiguousarray(v, np.int32 if dtype is int else np.float32),  # noqa: E731
-                                            dtype=dtype, device=dev)
-        tick = WalkTick()
-        tick.plan, tick.grid, tick.swing, tick.walking = a(r, int), a(g[:, 1:], int), a(swing, int), a(walking, int)
-        tick.u, tick.lean, tick.roll, tick.roll_rate = a(u), a(shift / (l1 + l2)), a(roll), a(rate)
-        tick.sway, tick.arms = a(params["sway"]), a(params["arms"])
-        tick.land = a(np.clip(_wrap(yaw - goal), -HEADING_MAX, HEADING_MAX))  # the swing foot to face the heading
-        # the pelvis to face it over each stance foot
-        tick.turn = a(np.stack([np.clip(_wrap(goal - y), -HEADING_MAX, HEADING_MAX) for y in foot], 1))
-        tick.pelvis, tick.hip_z, tick.place = a(q[:, [4, 5, 6, 3]], wp.quat), a(x[np.arange(n), hip, 2]), a(place)
-        tick.ramp, tick.decay = a(np.minimum(u / SWING_RAMP, 1.0)), a(np.exp(-since / SWING_HOLD))
-        tick.scale, tick.l1, tick.l2 = a(scale), a(l1), a(l2)
-        K = len(LEADS)
-        keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * K), dtype=float, device=dev)
-        held = wp.empty((n, 2, K, len(JOINTS)), dtype=float, device=dev)
-        wp.launch(walk_keys_kernel, dim=(n, K), device=dev,
-                  inputs=[*P.tables(dev), tick, a(LEADS), a(COLS, int), a(HELD), SWING_PITCH, REACH,
-                          a(state.kept("held"))], outputs=[keys, held])
-        state.keep("held", held.numpy())
+            self._start(state, params, com.numpy()[:, :2].astype(float))
+        tick, walkers, rows = self._tick(t, state, x, com)
+        keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
+        leads, cols, held = self._on(dev)
+        wp.launch(walk_keys_kernel, dim=(n, len(LEADS)), device=dev,
+                  inputs=[self.plans.tables(dev), walkers, tick, rows, leads, cols, held, SWING_PITCH, REACH],
+                  outputs=[keys])
+        state.keep("swing", tick.swing.numpy())  # for lifted, which the scheduler asks next
         return PackedKeys(DOFS + ARM_DOFS, keys)
 
-    def _clock(self, t, state, r, steps, com, x, goal, scale):
-        """The walk's own clock [n] (s since its start) at times t [n] of instances on plans r [n]
-        whose CoM is at com [n, 2] (world XY, m), heading goal [n], body scale ``scale`` [n]:
-        advanced since the last tick at a rate of 1 - lag / CLOCK_TAU (0.5 to 1.5), lag the time
-        (s) by which the CoM's progress along the heading trails the plan's at the clock, less
-        the stance foot's lead on the plan's footfall (x [n, nbody, 7]: world body poses; kept
-        as "footing", m at scale 1, and followed in single support at 1 / FOOTING_TAU per s);
-        never more than MAX_LEAD ahead of t nor MAX_LAG behind it, and at twice the rate after the last
-        step."""
-        P = self.plans
-        clock, ticked = state.kept("clock"), state.kept("ticked")
-        plan_t, repeated = (a[:, 0] for a in self._plan_time((clock / np.sqrt(scale))[:, None], r, steps))
-        g = np.clip(np.round(plan_t / DT).astype(int), 0, P.len[r] - 1)
-        planned = P.cx[r, g] + repeated * P.half[r]  # m at scale 1
-        fwd, origin = np.stack([np.cos(goal), np.sin(goal)], 1), state.kept("origin")
-        walked = ((com - origin) * fwd).sum(1) / scale
-        swing, _, k = self._swing(r, plan_t)
-        k = k + repeated  # the walk's step under way
-        feet = x[:, [state.ch.body_names.index(f"foot_{s}") for s in "lr"], :2]  # [n, 2, 2]
-        stance = feet[np.arange(len(r)), np.clip(1 - swing, 0, 1)]
-        footing = state.kept("footing")
-        error = ((stance - origin) * fwd).sum(1) / scale - (P.foot0[r] + k * P.half[r]) - footing
-        footing = footing + np.where(swing >= 0, np.minimum((t - ticked) / FOOTING_TAU, 1.0) * error, 0.0)
-        state.keep("footing", footing)
-        lag = (planned - walked + footing) * P.T[r] / P.half[r]  # s at scale 1
-        done = plan_t >= P.t0[r] + P.N[r] * P.T[r]
-        rate = np.where(done, 2.0, np.clip(1.0 - lag / CLOCK_TAU, 0.5, 1.5))
-        clock = np.clip(clock + (t - ticked) * rate, t - MAX_LAG, t + MAX_LEAD)
-        state.keep("clock", clock)
-        state.keep("ticked", t)
-        return clock
+    def _start(self, state, params, com):
+        """The walker records of state's instances, starting with their CoM at com [n, 2] (m,
+        world XY): their plans, the heading (their pelvis'), and their parameters."""
+        ch, chv, n = state.ch, state.character, len(state.rows)
+        var = state.rows % ch.num_variants
+        steps = np.asarray(params["steps"], int)
+        plan = self.plans.get(chv, params["stride"], params["step"], planned_steps(steps))
+        l1, l2, _ = segments(ch, var)
+        real = np.stack([heading(state.q[:, 3:7]), com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
+                        + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
+                                                                                     "arms")], 1)
+        dev = resolve_device(state.device)
+        wp.launch(start_walkers_kernel, dim=n, device=dev, inputs=[_array(state.rows, dev, int), _array(plan, dev, int),
+                                                                   _array(steps, dev, int), _array(real, dev),
+                                                                   self._walkers(state)])
+
+    def _on(self, dev):
+        """LEADS, COLS and HELD as Warp arrays on device ``dev`` (uploaded once)."""
+        if dev not in self._constants:
+            self._constants[dev] = (_array(LEADS, dev), _array(COLS, dev, int), _array(HELD, dev))
+        return self._constants[dev]
+
+    def _walkers(self, state):
+        """The walker records (kernels/walk.py, Walkers) of every instance, kept on the device."""
+        w = Walkers()
+        for name, dtype, shape in WALKER_FIELDS:
+            setattr(w, name, state.on_device(name, shape, dtype))
+        return w
+
+    def _tick(self, t, state, x, com):
+        """walk_tick_kernel for state's instances at times t [n] (s since their walk started),
+        their bodies' poses x [n, nbody, 7] and CoM com [n, 6] (Warp arrays, as
+        dynamics.body_motion_on_device gives them): the WalkTick, the walker records and the rows
+        (Warp arrays on the state's device); the clock, ticked and footing advanced."""
+        ch, n, K = state.ch, len(state.rows), len(LEADS)
+        dev = resolve_device(state.device)
+        walkers, P = self._walkers(state), self.plans.tables(dev)
+        tick = WalkTick()
+        for name, dtype, shape in TICK_FIELDS:
+            setattr(tick, name, wp.empty((n,) + tuple(K if d == "K" else d for d in shape), dtype=dtype, device=dev))
+        laws = WalkLaws()
+        laws.clock_tau, laws.max_lag, laws.max_lead, laws.footing_tau = CLOCK_TAU, MAX_LAG, MAX_LEAD, FOOTING_TAU
+        laws.recover_from, laws.cross_max, laws.heading_max = RECOVER_FROM, CROSS_MAX, HEADING_MAX
+        laws.swing_ramp, laws.swing_hold = SWING_RAMP, SWING_HOLD
+        laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
+        rows = _array(state.rows, dev, int)
+        wp.launch(walk_tick_kernel, dim=n, device=dev,
+                  inputs=[P, walkers, laws, rows, _array(np.broadcast_to(t, n), dev), state.on_device(), ch.nq, x, com,
+                          self._on(dev)[0], tick])
+        return tick, walkers, rows
 
     def lifted(self, t, state, params):
         swing = state.kept("swing")  # as keys found it this tick
         return np.stack([swing == 0, swing == 1], 1)
+
+
+def _array(v, device, dtype=float):
+    """v as a Warp array of float32 (or int32) on ``device``."""
+    return wp.array(np.ascontiguousarray(v, np.int32 if dtype is int else np.float32), dtype=dtype, device=device)
 
 
 def _ankles(ch, q):
@@ -385,16 +356,3 @@ def _ankles(ch, q):
     ankle, hip = (np.stack([x[:, ch.body_names.index(f"{b}_{s}"), :3] for s in "lr"], 1).astype(float)
                   for b in ("foot", "thigh"))
     return np.concatenate([ankle - hip, ankle[..., 2:]], -1)
-
-
-def _roll(q, qd):
-    """The pelvis' roll [n] (rad, left side up) of poses q [n, nq], and its rate [n] (rad/s) at
-    velocities qd [n, >= 6] (the free joint's angular velocity in the pelvis' frame)."""
-    e = qrot(q[:, 3:7], np.array([0.0, 1.0, 0.0]))  # the pelvis' left, in the world
-    w = qrot(q[:, 3:7], qd[:, 3:6])
-    roll = np.arcsin(np.clip(e[:, 2], -1.0, 1.0))
-    return roll, (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / np.maximum(np.cos(roll), 0.1)
-
-
-def _wrap(a):
-    return (a + np.pi) % (2 * np.pi) - np.pi

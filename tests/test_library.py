@@ -4,8 +4,10 @@ import pathlib
 
 import numpy as np
 import pytest
+import warp as wp
 
 import warpanim as wa
+from warpanim.kernels import walk as walk_kernels
 from warpanim.cli import main as cli
 from warpanim.compound import CompoundMovement
 from warpanim.motions import library
@@ -158,7 +160,7 @@ def test_the_feedback_movements_compute_the_kinematics_on_the_states_device(lib,
     seen = []
     for module, names in ((stand_module, ("forward_kinematics",)),
                           (jump_module, ("forward_kinematics", "centre_of_mass_velocity")),
-                          (walk_module, ("body_motion",))):  # the walk's per-tick kinematics (not its planning)
+                          (walk_module, ("body_motion_on_device",))):  # the walk's per-tick kinematics (not its planning)
         for name in names:
             def spy(*args, _f=getattr(module, name), _name=name, device=None, **kwargs):
                 seen.append((_name, device))
@@ -173,7 +175,7 @@ def test_the_feedback_movements_compute_the_kinematics_on_the_states_device(lib,
             state = MovementState(ch, q, np.zeros((n, ch.nv)), np.ones((n, len(ch.support_point_names)), bool),
                                   np.full(n, t), memo=memo, device=device)
             m.keys(np.full(n, t), state, {p.name: np.full(n, p.default, float) for p in m.params})
-    assert {name for name, _ in seen} == {"forward_kinematics", "centre_of_mass_velocity", "body_motion"}
+    assert {name for name, _ in seen} == {"forward_kinematics", "centre_of_mass_velocity", "body_motion_on_device"}
     assert all(d == device for _, d in seen), seen
 
 
@@ -387,9 +389,16 @@ def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps)
     r = walk.plans.get(ch, np.array([0.6]), np.array([0.55]), planned_steps(np.array([steps])))
     P = walk.plans
     t = np.arange(0.0, float(walk.duration({"steps": np.array([steps]), "step": np.array([0.55])})[0]), DT)
-    g = np.round(walk._plan_time(t[None], r, np.array([steps]))[0][0] / DT).astype(int)
+    plan_t, ahead, swing, share, step = _kernel_plan_time(walk, np.repeat(r, len(t)), np.full(len(t), steps), t)
+    # the kernel's, in float32, against the float64 reference, but at the steps' bounds, where
+    # float32 may round the step down (either side of a splice has the same pose, to the plan's step)
+    want_t, want_ahead = (a[0] for a in _plan_time(P, t[None], r, np.array([steps])))
+    edge = np.abs((t - P.t0[r]) / P.T[r] - np.round((t - P.t0[r]) / P.T[r])) < 1e-4
+    assert edge.mean() < 0.02
+    np.testing.assert_allclose(plan_t[~edge], want_t[~edge], atol=2e-5)
+    np.testing.assert_array_equal(ahead[~edge], want_ahead[~edge])
+    g = np.round(plan_t / DT).astype(int)
     assert g.max() < P.len[r[0]]
-    swing, _, _ = walk._swing(np.repeat(r, len(t)), g * DT)
     phases = swing[np.r_[True, np.diff(swing) != 0]]
     assert list(phases[phases >= 0]) == [k % 2 for k in range(steps)]
     own = np.abs(np.diff(P.Q[r[0], :P.len[r[0]]], axis=0)).max(0)  # per DOF, rad per grid point
@@ -443,6 +452,59 @@ def test_a_walkers_motion_does_not_depend_on_its_place_in_the_crowd(lib):
     np.testing.assert_array_equal(walked([0, 1]), walked([1, 0]))
 
 
+def _plan_time(P, u, r, steps):
+    """A float64 reference of kernels/walk.py's plan_time: plan times [n, K] for walk times u
+    [n, K] (s since the start, at the plan's scale) of instances on plans r [n] of GaitPlans P
+    walking ``steps`` [n]: steps past the plan's CYCLE repeat its two steps there; and how many
+    steps the walk is ahead of the plan's poses there [n, K]."""
+    from warpanim.kernels.walk import CYCLE, TAIL
+    t0, T, N = P.t0[r, None], P.T[r, None], P.N[r, None]
+    S = np.asarray(steps)[:, None]
+    k = np.floor((u - t0) / T)
+    tau = u - t0 - k * T
+    repeat = (S > N) & (k >= CYCLE + 2) & (k < S - TAIL)
+    pk = np.where(repeat, CYCLE + k % 2, np.where(k >= S - TAIL, k - (S - N), k))
+    plan_t = np.where(k < 0, u, np.where(k >= S, t0 + N * T + (u - t0 - S * T), t0 + pk * T + tau))
+    return plan_t, np.where(k < 0, 0, np.where(k >= S, S - N, k - pk))
+
+
+def _swing(P, r, plan_t):
+    """A float64 reference of kernels/walk.py's swing_at: at plan times plan_t [n] of plans r
+    [n], the swing foot [n] (0 left, 1 right, -1 none), the share of the single support gone
+    [n], and the plan's step under way [n] (-1 before the first)."""
+    k = np.floor((plan_t - P.t0[r]) / P.T[r])
+    tau = plan_t - P.t0[r] - k * P.T[r]
+    single = (k >= 0) & (k < P.N[r]) & (tau < P.Tss[r])
+    return np.where(single, k % 2, -1).astype(int), np.clip(tau / P.Tss[r], 0.0, 1.0), k
+
+
+@wp.kernel
+def _plan_time_kernel(P: walk_kernels.WalkPlans, r: wp.array(dtype=int), steps: wp.array(dtype=int),
+                      u: wp.array(dtype=float), plan_t: wp.array(dtype=float), ahead: wp.array(dtype=int),
+                      swing: wp.array(dtype=int), share: wp.array(dtype=float), step: wp.array(dtype=int)):
+    """kernels/walk.py's plan_time at walk times u [n] of plans r [n] walking ``steps`` [n], and
+    its swing_at there."""
+    i = wp.tid()
+    t, a = walk_kernels.plan_time(P, r[i], steps[i], u[i])
+    plan_t[i] = t
+    ahead[i] = a
+    f, s, k = walk_kernels.swing_at(P, r[i], t)
+    swing[i] = f
+    share[i] = s
+    step[i] = k
+
+
+def _kernel_plan_time(walk, r, steps, u):
+    """_plan_time_kernel's outputs (numpy [n]) on the CPU."""
+    n = len(u)
+    f = lambda v, dtype=float: wp.array(np.asarray(v, np.int32 if dtype is int else np.float32), dtype=dtype,  # noqa: E731
+                                        device="cpu")
+    out = [wp.empty(n, dtype=d, device="cpu") for d in (float, int, int, float, int)]
+    wp.launch(_plan_time_kernel, dim=n, device="cpu", inputs=[walk.plans.tables("cpu"), f(r, int), f(steps, int), f(u),
+                                                              *out])
+    return [a.numpy() for a in out]
+
+
 def _walk_started(walk, ch, params):
     """The state of ``walk`` started at t = 0 on instances standing still at the rest pose (one
     per row of params), and the time t [n] (s) about half through its first step's single support
@@ -472,7 +534,7 @@ def _keyed_swing_ankle(walk, ch, q, qd, params, started, t):
     x = forward_kinematics(ch, posed).astype(float)
     r = started.kept("plan")
     clock = state.kept("clock")  # the walk's own
-    g = np.round(walk._plan_time((clock + LEADS[0])[:, None], r, params["steps"].astype(int))[0][:, 0] / DT).astype(int)
+    g = np.round(_plan_time(walk.plans, (clock + LEADS[0])[:, None], r, params["steps"].astype(int))[0][:, 0] / DT).astype(int)
     return x[:, ch.body_names.index("foot_l"), :3] - x[:, ch.body_names.index("thigh_l"), :3], walk.plans.ankle[r, g, 0]
 
 
@@ -491,7 +553,7 @@ def test_the_walks_swing_ankle_goes_where_the_plan_puts_it_in_the_world_for_a_ti
     q[2, 3:7] = [np.cos(0.05), 0.0, np.sin(0.05), 0.0]
     ticked = MovementState(ch, q, qd, None, t, memo=started.memo)
     walk.keys(t, ticked, params)  # for the clock (a pitched pelvis puts the CoM ahead, the clock with it)
-    plan_t = walk._plan_time(ticked.kept("clock")[:, None], r, params["steps"].astype(int))[0][:, 0]
+    plan_t = _plan_time(walk.plans, ticked.kept("clock")[:, None], r, params["steps"].astype(int))[0][:, 0]
     qd[:, 1] = walk.plans.vy[r, np.round(plan_t / DT).astype(int)]
     ankle, plan = _keyed_swing_ankle(walk, ch, q, qd, params, started, t)  # at the same time, the same clock
     from warpanim.dynamics import forward_kinematics
@@ -518,8 +580,8 @@ def test_the_walks_foot_placement_steepens_beyond_a_sideways_velocity_error_of_r
     params = {p.name: np.full(n, p.default, float) for p in walk.params}
     started, t = _walk_started(walk, ch, params)
     q, r = np.repeat(ch.rest_pose(), n, 0), started.kept("plan")
-    plan_t = walk._plan_time(t[:, None], r, params["steps"].astype(int))[0][:, 0]
-    swing, u, _ = walk._swing(r, plan_t)
+    plan_t = _plan_time(walk.plans, t[:, None], r, params["steps"].astype(int))[0][:, 0]
+    swing, u, _ = _swing(walk.plans, r, plan_t)
     qd = np.zeros((n, ch.nv))
     qd[:, 1] = walk.plans.vy[r, np.round(plan_t / DT).astype(int)] + d  # the root's, so the CoM's too
     ankle, _ = _keyed_swing_ankle(walk, ch, q, qd, params, started, t)
@@ -600,7 +662,7 @@ def test_the_walks_arms_swing_against_the_legs_by_arms_times_half_the_hip_flexio
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
-    """Walk._clock advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
+    """The walk's tick (kernels/walk.py, walk_tick_kernel) advances the walk's own clock at 1 - lag / CLOCK_TAU, within [0.5, 1.5], lag
     the time by which the CoM's progress trails the plan's at the clock, both taken from the
     stance foot; at twice the rate after the plan's last step; never more than MAX_LEAD ahead of
     the movement's time nor MAX_LAG behind it."""
@@ -608,14 +670,15 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     from warpanim.motions.gait import DT
     from warpanim.motions.walk import CLOCK_TAU, FOOTING_TAU, MAX_LAG, MAX_LEAD
     walk, n = lib["walk"], 7
-    steps = np.full(n, 8)
-    r = walk.plans.get(ch, np.full(n, 0.6), np.full(n, 0.55), steps)
-    P = walk.plans
+    state = MovementState(ch, np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), None, np.zeros(n))
+    walk.keys(np.zeros(n), state, {p.name: np.full(n, p.default, float) for p in walk.params})  # started
+    r, P = state.kept("plan"), walk.plans
+    assert np.all(state.kept("steps") == 8) and np.all(state.kept("scale") == 1)
     t_last, t = 2.0, 2.01  # s: the last tick, this one
     clock = np.array([1.7, 1.7, 1.7, 1.7, 1.35, 1.7, 1.7])  # s, in single support
     clock[3] = P.t0[r[3]] + 8 * 0.55 + 0.1  # past the plan's last step
     clock[5] = t + MAX_LEAD - 0.001  # just behind its lead's bound
-    swing, _, _ = walk._swing(r, clock)
+    swing, _, _ = _swing(walk.plans, r, clock)
     assert list(swing) == [1, 1, 1, -1, 0, 0, 1]  # 0: the left foot swings (steps 0, 2), 1: the right one
     behind = np.array([0.05, -0.1, 1.0, 0.0, 0.0, -0.5, 0.1])  # s: the CoM behind the plan's, from the start
     # s: the stance foot's lead on the plan's footfall as kept, and as it is now; one 0.05 s short of
@@ -630,11 +693,12 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     k = np.floor((clock - P.t0[r]) / P.T[r])  # the step under way: its stance foot ``now`` beyond the plan's
     for side in "lr":
         x[:, ch.body_names.index(f"foot_{side}"), 0] = P.foot0[r] + k * P.half[r] + now * P.half[r] / P.T[r]
-    state = MovementState(ch, np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv)), None, np.full(n, t))
-    for name, value in (("origin", np.zeros((n, 2))), ("clock", clock), ("ticked", np.full(n, t_last)),
-                        ("footing", kept * P.half[r] / P.T[r])):
+    for name, value in (("origin", np.zeros((n, 2))), ("goal", np.zeros(n)), ("clock", clock),
+                        ("ticked", np.full(n, t_last)), ("footing", kept * P.half[r] / P.T[r])):
         state.keep(name, value)
-    got = walk._clock(np.full(n, t), state, r, steps, com, x, np.zeros(n), np.ones(n))
+    f = lambda a: wp.array(a.astype(np.float32), dtype=float, device=state.device)  # noqa: E731
+    walk._tick(np.full(n, t), state, f(x), f(np.concatenate([com, np.zeros((n, 4))], 1)))
+    got = state.kept("clock")
     # lag from the stance foot, behind + lead: 0.0502, -0.1, 1.0 (clipped), past the last step, 0, -0.5
     # (clipped), 0.05 s
     rate = np.array([1 - 0.0502 / CLOCK_TAU, 1 + 0.1 / CLOCK_TAU, 0.5, 2.0, 1.0, 1.5, 0.75])
@@ -642,7 +706,7 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     assert expect[4] == t - MAX_LAG and expect[5] == t + MAX_LEAD  # the two bounds are what those rows test
     np.testing.assert_allclose(got, expect, atol=1e-6)
     np.testing.assert_allclose(state.kept("footing"), lead * P.half[r] / P.T[r], atol=1e-7)
-    np.testing.assert_allclose(state.kept("clock"), got)
+    np.testing.assert_allclose(state.kept("ticked"), t)
 
 
 def test_the_push_oracles_hooks_still_apply_to_the_walk():

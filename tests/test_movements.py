@@ -480,3 +480,36 @@ def test_a_movement_states_character_is_each_rows_variant_kept_while_the_rows_st
     assert other is not first
     np.testing.assert_allclose(other.body_scale, [0.9, 1.0])
     assert wa.MovementState(arm, q, qd, None, np.zeros(2), np.array([1, 0])).character is arm  # one variant: itself
+
+
+def test_a_movement_state_keeps_values_on_the_device_by_instance_and_reads_the_state_there(arm, device):
+    """MovementState.on_device(name, ...): a Warp array [size, ...] on the state's device, made
+    with zeros, the same array from tick to tick, grown for a crowd with more instances keeping
+    its rows; keep and kept write and read it at the state's rows. of_simulation: q, qd, support
+    and time gathered on the simulation's device, the same as rows_state reads; on_device() is
+    q, then qd there."""
+    import warp as wp
+    sim = _sim(arm, 5, device)
+    q = np.tile(np.linspace(0.1, 0.5, 5)[:, None], (1, arm.nq))
+    sim.set_state(q, np.full((5, arm.nv), 0.3))
+    memo = {}
+    state = wa.MovementState.of_simulation(sim, np.array([3, 1]), memo)
+    assert state.size == 5 and state._host is None  # nothing read to the host yet
+    gathered = state.on_device().numpy()
+    np.testing.assert_allclose(gathered[:, :arm.nq], q[[3, 1]], rtol=1e-6)
+    np.testing.assert_allclose(gathered[:, arm.nq:arm.nq + arm.nv], 0.3, rtol=1e-6)
+    for got, want in zip((state.q, state.qd, state.support, state.time), sim.rows_state(np.array([3, 1]))):
+        np.testing.assert_array_equal(got, want)
+    store = state.on_device("clock")
+    assert store.shape == (5,) and str(store.device) == str(wp.get_device(device))
+    np.testing.assert_array_equal(store.numpy(), 0.0)
+    state.keep("clock", [1.5, 2.5])
+    assert state.on_device("clock") is store
+    np.testing.assert_array_equal(store.numpy(), [0, 2.5, 0, 1.5, 0])
+    np.testing.assert_array_equal(state.kept("clock"), [1.5, 2.5])
+    held = state.on_device("held", (2, 3), int)
+    assert held.shape == (5, 2, 3) and held.dtype == wp.int32
+    bigger = wa.MovementState(arm, q[:2], q[:2, :arm.nv], None, np.zeros(2), np.array([6, 3]), memo, device, 8)
+    grown = bigger.on_device("clock")
+    assert grown.shape == (8,)
+    np.testing.assert_array_equal(bigger.kept("clock"), [0.0, 1.5])  # row 3 kept, row 6 new

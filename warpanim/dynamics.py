@@ -193,11 +193,31 @@ def body_motion(ch: Character, q, qd, device=None) -> tuple[np.ndarray, np.ndarr
     """In one launch: the world pose [N, nbody, 7] of each body (as forward_kinematics), the
     centre of mass [N, 3] (m, world; as centre_of_mass) and its velocity [N, 3] (m/s; as
     centre_of_mass_velocity), for a feedback movement that needs all three at every tick."""
-    b = _Batch(ch, q, device)
-    x, c = b.out(ch.nbody, 7), b.out(6)
-    b.launch(K.body_motion_kernel, b.vec("qd", qd), x, c)
+    if not isinstance(ch, Character):
+        raise TypeError(f"expected a Character (warpanim.load_character), got {type(ch).__name__}")
+    q = _batch("q", q, ch.nq)
+    state = np.concatenate([q, _batch("qd", qd, ch.nv, len(q))], 1)
+    dev = resolve_device(device)
+    x, c = body_motion_on_device(ch, wp.array(state, dtype=float, device=dev), dev)
     c = c.numpy()
     return x.numpy(), c[:, :3], c[:, 3:]
+
+
+@in_turn_on_cuda
+def body_motion_on_device(ch: Character, state: wp.array, device=None) -> tuple[wp.array, wp.array]:
+    """body_motion on the device, for a feedback kernel: from state [N, >= nq + nv] (a Warp
+    array of float32 on ``device``: q's columns, then qd's), the world pose of each body
+    [N, nbody, 7] and the centre of mass and its velocity [N, 6] (m, m/s), as Warp arrays there."""
+    dev = resolve_device(device)
+    if state.ndim != 2 or state.shape[1] < ch.nq + ch.nv or state.dtype != wp.float32:
+        raise ValueError(f"state must be a float32 Warp array [N, >= {ch.nq + ch.nv}] (q, then qd), got "
+                         f"{state.dtype.__name__} {list(state.shape)}")
+    n, m = state.shape[0], ch.device_model(dev)
+    d = K.make_data(m, n, dev, zeroed=False)
+    x, c = wp.empty((n, ch.nbody, 7), dtype=float, device=dev), wp.empty((n, 6), dtype=float, device=dev)
+    wp.launch(K.body_motion_kernel, dim=n, device=dev,
+              inputs=[m, d, state[:, :ch.nq], state[:, ch.nq:ch.nq + ch.nv], x, c])
+    return x, c
 
 
 def set_down(ch: Character, q, depth: float = 0.0, ground_z: float = 0.0, device=None) -> np.ndarray:

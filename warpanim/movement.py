@@ -52,7 +52,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+import warp as wp
 
+from ._warp import resolve_device
 from .conditions import Condition, Elapsed
 from .params import Param
 
@@ -92,24 +94,84 @@ class PackedKeys(Mapping):
         return len(self.dofs)
 
 
+def split_state(ch, a):
+    """q [n, nq], qd [n, nv], support [n, nsp] (bool) and time [n] (s), float64, from a [n,
+    nq + nv + nsp' + 1] as Simulation.rows_state gathers them (nsp' >= nsp support columns)."""
+    a, nq, nv = np.asarray(a, float), ch.nq, ch.nv
+    return a[:, :nq], a[:, nq:nq + nv], a[:, nq + nv:nq + nv + len(ch.support_point_names)] > 0.5, a[:, -1]
+
+
 class MovementState:
     """The state of the n instances a movement is computed for: q [n, nq], qd [n, nv],
     support [n, nsp] (bool), time [n] (s), rows [n] (their instance numbers, so that
     ``character`` is each one's own variant); ``p(dof)`` and ``v(dof)`` read one DOF [n].
     A feedback movement keeps per-instance values from one tick to the next with ``keep(name,
     values)`` and reads them back with ``kept(name)`` (held per movement and Scheduler).
-    ``device``: the simulation's (None: Warp's default), where a movement's kernels run."""
+    ``device``: the simulation's (None: Warp's default), where a movement's kernels run; a
+    feedback kernel reads the state there (``on_device()``) and keeps its values there
+    (``on_device(name, ...)``), so that a tick needs no round trip through the host.
+    ``size``: how many instances there are (rows lie below it; default: max(rows) + 1).
+    ``MovementState.of_simulation`` reads q, qd, support and time from the device only when
+    they are asked for."""
 
-    def __init__(self, ch, q, qd, support, time, rows=None, memo=None, device=None):
-        self.ch, self.q, self.qd, self.support, self.time = ch, q, qd, support, time
+    def __init__(self, ch, q, qd, support, time, rows=None, memo=None, device=None, size=None):
+        self.ch, self._host, self._device = ch, (q, qd, support, time), None
         self.rows = np.arange(len(q)) if rows is None else np.asarray(rows)
         self.memo = {} if memo is None else memo
         self.device = device
+        self.size = int(self.rows.max()) + 1 if size is None and len(self.rows) else int(size or 0)
+
+    @classmethod
+    def of_simulation(cls, sim, rows, memo=None):
+        """The state of instances ``rows`` of Simulation sim, gathered on its device in one launch."""
+        state = cls(sim.ch, None, None, None, None, rows, memo, sim.device, sim.n)
+        state._device, state._host = sim.rows_state(state.rows, on_device=True), None
+        return state
+
+    def _read(self):
+        if self._host is None:
+            self._host = split_state(self.ch, self._device.numpy())
+        return self._host
+
+    q = property(lambda self: self._read()[0])
+    qd = property(lambda self: self._read()[1])
+    support = property(lambda self: self._read()[2])
+    time = property(lambda self: self._read()[3])
+
+    def on_device(self, name=None, shape=(), dtype=float):
+        """With no name: q and qd [n, >= nq + nv] (float32; q's columns, then qd's) as a Warp array
+        on ``device``. With a name: the values [size, *shape] of ``dtype`` kept under it for every
+        instance, as a Warp array on ``device`` that a feedback kernel reads and writes at its
+        instances' rows (made with zeros; grown, keeping its rows, when more instances come);
+        ``keep`` and ``kept`` read and write it too."""
+        dev = resolve_device(self.device)
+        if name is None:
+            if self._device is None:
+                self._device = wp.array(np.concatenate([self.q, self.qd], 1).astype(np.float32), dtype=float,
+                                        device=dev)
+            return self._device
+        store, shape, dtype = self.memo.get(name), tuple(shape), {float: wp.float32, int: wp.int32}.get(dtype, dtype)
+        if not isinstance(store, wp.array) or store.shape[1:] != shape or store.dtype != dtype:
+            store = None
+        if store is None or store.shape[0] < self.size or str(store.device) != dev:
+            grown = wp.zeros((max(self.size, 1),) + shape, dtype=dtype, device=dev)
+            if store is not None:
+                old = store.numpy()
+                host = grown.numpy()
+                host[:min(len(old), len(host))] = old[:len(host)]
+                grown.assign(host)
+            store = self.memo[name] = grown
+        return store
 
     def keep(self, name: str, values) -> None:
         """Keep values [n, ...] of these instances under ``name`` for later ticks."""
-        values = np.asarray(values)
         store = self.memo.get(name)
+        if isinstance(store, wp.array):
+            host = store.numpy()
+            host[self.rows] = values
+            store.assign(host)
+            return
+        values = np.asarray(values)
         size = int(self.rows.max()) + 1 if len(self.rows) else 0
         if store is None or len(store) < size or store.shape[1:] != values.shape[1:]:
             grown = np.zeros((max(size, 0 if store is None else len(store)),) + values.shape[1:], values.dtype)
@@ -119,8 +181,9 @@ class MovementState:
         store[self.rows] = values
 
     def kept(self, name: str) -> np.ndarray:
-        """The values [n, ...] kept under ``name`` for these instances."""
-        return self.memo[name][self.rows]
+        """The values [n, ...] kept under ``name`` for these instances (read from the device if kept there)."""
+        store = self.memo[name]
+        return (store.numpy() if isinstance(store, wp.array) else store)[self.rows]
 
     @property
     def character(self):

@@ -232,7 +232,7 @@ class Scheduler:
         node = self.movement.nodes[b]
         m, n = node.movement, len(rows)
         params = {k: v[rows] for k, v in self.node_params[b].items()}
-        state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b], self.sim.device)
+        state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b], self.sim.device, self.sim.n)
         keys = self._keys(node, np.zeros(n), state, params)
         self.sim.upload_keys(rows, keys, owner=f"movement '{node.path}'")
         self._lift(node, np.zeros(n), state, params)
@@ -271,10 +271,9 @@ class Scheduler:
             rows = np.nonzero((self.node_state[:, b] == ACTIVE) & self.running & (self.start_step[:, b] < now))[0]
             if not len(rows):
                 continue
-            q, qd, support, time = self.sim.rows_state(rows)
             params = {k: v[rows] for k, v in self.node_params[b].items()}
             t = (now - self.start_step[rows, b]) * self.sim.dt
-            state = MovementState(self.ch, q, qd, support, time, rows, self._memo[b], self.sim.device)
+            state = MovementState.of_simulation(self.sim, rows, self._memo[b])
             keys = self._keys(node, t, state, params)
             self.sim.upload_keys(rows, keys, owner=f"movement '{node.path}'")
             self._lift(node, t, state, params)

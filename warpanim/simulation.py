@@ -24,7 +24,7 @@ import warp as wp
 from ._warp import resolve_device
 from .character import Character
 from .dynamics import _batch
-from .movement import PackedKeys
+from .movement import PackedKeys, split_state
 from .kernels.contact import Contact
 from .kernels.dynamics import make_data
 from .kernels.conditions import Programs, Slots
@@ -223,20 +223,16 @@ class Simulation:
             raise ValueError(f"instances must lie in 0..{self.n - 1}")
         self.upload_keys(rows, {dof: (times, values)})
 
-    def rows_state(self, rows: np.ndarray):
+    def rows_state(self, rows: np.ndarray, on_device: bool = False):
         """q [n, nq], qd [n, nv], support [n, nsp] (bool) and time [n] (s) of some instances,
-        read from the device in one copy."""
+        read from the device in one copy; ``on_device``: the Warp array [n, nq + nv + nsp + 1]
+        (float32; q, qd, support as 0 / 1, time) they are read from, on this simulation's device."""
         ch, n = self.ch, len(rows)
-        if n == 0:
-            return (np.zeros((0, ch.nq)), np.zeros((0, ch.nv)), np.zeros((0, len(ch.support_point_names)), bool),
-                    np.zeros(0))
         nsp = self._st.support.shape[1]
         out = wp.empty((n, ch.nq + ch.nv + nsp + 1), dtype=float, device=self.device)
-        wp.launch(gather_state_kernel, dim=n, device=self.device,
-                  inputs=[self._st, self._ints(rows), out])
-        a = out.numpy().astype(float)
-        nq, nv = ch.nq, ch.nv
-        return (a[:, :nq], a[:, nq:nq + nv], a[:, nq + nv:nq + nv + len(ch.support_point_names)] > 0.5, a[:, -1])
+        if n:
+            wp.launch(gather_state_kernel, dim=n, device=self.device, inputs=[self._st, self._ints(rows), out])
+        return out if on_device else split_state(ch, out.numpy())
 
     def upload_keys(self, rows: np.ndarray, keys, owner: str = ""):
         """Ideal trajectories {dof: (times, values)} (see set_keys), or PackedKeys, for instances
