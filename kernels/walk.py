@@ -189,7 +189,7 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     """Launched over the n instances of a tick. Inputs: rows [n] their numbers (w's records); t
     [n] s since their walk started; state [n, >= nq + nv] their q, then qd (MuJoCo's layout);
     x [n, nbody, 7] the bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM
-    and its velocity (m, m/s, world), as wp.dynamics.body_motion gives them; leads [K] s, the
+    and its velocity (m, m/s, world), as wa.dynamics.body_motion_on_device gives them; leads [K] s, the
     keys' times ahead. Outputs: tick; w's clock, ticked and footing advanced (motions/walk.py,
     Walk: the clock runs at 1 - lag / clock_tau, within 0.5 to 1.5, lag from the CoM's progress
     along the heading against the plan's at the clock, less the stance foot's lead on the plan's
