@@ -1,14 +1,16 @@
 """What the scheduler costs: host time of a crowd changing movement, or walking with feedback.
 
     python benchmarks/scheduler.py [--device cuda:0] [--sizes 1024,8192] [--ticks 0.005,0.01,0.02]
-        [--movement arms|walk]
+        [--movement arms|walk|stand]
 
 * arms (the default): the built-in humanoid raises and lowers its arms in turn, 8 movements in
   sequence, each lasting 0.4-0.6 s (a different duration per instance, so that transitions
   spread over the ticks; 0.5 s on average); each ends on its final condition.
 * walk: capability.py's walking crowd (stride, step time and body scale varied per instance,
   its seed), the library's ``walk`` with its feedback, whose keys are recomputed from the state
-  at every tick on the host: the scheduler's cost is then mostly the walk's.
+  at every tick: the scheduler's cost is then mostly the walk's.
+* stand: capability.py's stance crowd (joints perturbed by N(0, 0.02) rad, set down on the
+  ground), the library's ``stand`` with its balance feedback at every tick.
 Measured: the wall time of ``Scheduler.run`` for 4 s of simulated time, and the wall time of
 the simulation's steps within it (synchronised after each chunk); the host's share is the
 rest over the scheduler's wall time. There is no peer: neither MuJoCo nor MuJoCo Warp schedules
@@ -64,9 +66,13 @@ def plan():
 
 def setup(ch, n, dev, tick, movement):
     """A simulation of n instances and its scheduler running ``movement`` (arms or walk)."""
+    import capability
     if movement == "walk":
-        import capability
         return capability.walk_setup(n, dev, lambda stride: np.full(len(stride), 12), tick=tick)[:2]
+    if movement == "stand":
+        sim = wa.Simulation(ch, n, device=dev, contact=capability.CONTACT)
+        sim.set_state(capability.perturbed(ch, n, 0.02), np.zeros((n, ch.nv)))
+        return sim, wa.Scheduler(sim, capability.library()["stand"], params={"time": 60.0}, tick=tick)
     times = np.random.default_rng(0).uniform(0.4, 0.6, n)
     sim = wa.Simulation(ch, n, dt=1e-3, device=dev)
     return sim, wa.Scheduler(sim, plan(), params={"time": times}, tick=tick)
@@ -103,7 +109,7 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--sizes", default=None)
     p.add_argument("--ticks", default="0.005,0.01,0.02", help="scheduler tick intervals, s")
-    p.add_argument("--movement", choices=("arms", "walk"), default="arms")
+    p.add_argument("--movement", choices=("arms", "walk", "stand"), default="arms")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
@@ -120,9 +126,11 @@ def main(argv=None):
             lines.append(row)
             print(row, flush=True)
     name = wp.get_device(dev).name if cuda else f"CPU (the step in up to {cpu_count()} threads)"
-    what = ("capability.py's walking crowd (library walk, keys recomputed from the state at every tick; "
-            "stride, step time and body scale per instance)" if args.movement == "walk" else
-            "8 arm movements in sequence of 0.4-0.6 s each")
+    what = {"walk": "capability.py's walking crowd (library walk, keys recomputed from the state at every tick; "
+                    "stride, step time and body scale per instance)",
+            "stand": "capability.py's stance crowd (library stand, keys recomputed from the state at every tick; "
+                     "joints perturbed by N(0, 0.02) rad)",
+            "arms": "8 arm movements in sequence of 0.4-0.6 s each"}[args.movement]
     report("scheduler", name, "scheduler.py", argv,
            f"Built-in humanoid, {what}, {DURATION:g} s simulated at "
            "dt = 1 ms; host share = (scheduler wall - wall of the steps within it) / scheduler wall. No peer (MuJoCo and "

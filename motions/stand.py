@@ -10,6 +10,13 @@ are, so that the two legs never push against each other through the ground:
 * posture: the hips, knees and ankles are solved in closed form (motions/legs.py) for the
   ankles where they are and the feet level; the spine is held straight.
 
+The keys are made in one Warp kernel on the simulation's device (kernels/stand.py, float32; the
+state gathered there, the bodies and the CoM from ``wa.dynamics.body_motion_on_device``) and
+handed to the spline fit as PackedKeys. ``balanced_pelvis`` and ``legs`` below are the same law
+and IK in numpy, which the jump uses and tests/test_library.py checks the kernel against (within
+2e-5 rad). On an H200, 8,192 humanoids standing: 6.2 ms of host work per tick against 136.6 ms
+with the numpy (benchmarks/scheduler.py --movement stand; RESULTS.md).
+
 Measured capability: benchmarks/capability.py (RESULTS.md, "capability"). Against the ankle
 strategy it replaces (legs and spine held at the standing pose, the ankles keyed to lean the
 body by -(kp e + kd v) / h), 128 humanoids, every joint perturbed by N(0, sigma) and set down on
@@ -24,10 +31,13 @@ kept level for the pelvis' actual tilt (unstable: a flat foot's ankle then tilts
 from __future__ import annotations
 
 import numpy as np
+import warp as wp
 
+from warpanim._warp import resolve_device
 from warpanim.conditions import Elapsed, Support
-from warpanim.dynamics import forward_kinematics
-from warpanim.movement import ElementaryMovement
+from warpanim.dynamics import body_motion_on_device
+from warpanim.kernels.stand import stand_keys_kernel
+from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 
@@ -50,21 +60,29 @@ class Stand(ElementaryMovement):
     final = Elapsed(at_least=1.0, relative=True)
     feedback = True
 
+    def __init__(self):
+        self._bodies = {}  # per device and body names: the pelvis' and the feet's body numbers
+
     def duration(self, params):
         return params["time"]
 
     def keys(self, t, state, params):
-        ch, n = state.character, len(state.q)
-        q, qd = state.q.astype(float), state.qd.astype(float)
+        ch, n = state.character, len(state.rows)
+        dev = resolve_device(state.device)  # the simulation's: the keys stay there
+        x, com = body_motion_on_device(ch, state.on_device(), device=dev)
         var = np.arange(n) % ch.num_variants
-        x = forward_kinematics(ch, q, device=state.device).astype(float)  # [n, nbody, 7], on the simulation's device
-        l1, l2, _ = segments(ch, var)
-        pelvis = balanced_pelvis(ch, x, qd, var, params["kp"], params["kd"])
-        T = np.full((n, 1), LEAD)
-        out = {"spine_flex": (T, np.zeros((n, 1))), "spine_bend": (T, np.zeros((n, 1)))}
-        for dof, a in legs(ch, x, q, var, pelvis, REACH * (l1 + l2)[:, None]).items():
-            out[dof] = (T, a)
-        return out
+        legs_ = np.stack([ch.body_scale[var], *segments(ch, var)], 1).astype(np.float32)
+        gains = np.stack([np.broadcast_to(np.asarray(params[k], float), n) for k in ("kp", "kd")], 1)
+        key = (dev, tuple(ch.body_names))
+        if key not in self._bodies:
+            self._bodies[key] = wp.array([ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")], dtype=int,
+                                         device=dev)
+        keys = wp.empty((n, len(self.dofs), 2), dtype=float, device=dev)
+        wp.launch(stand_keys_kernel, dim=n, device=dev,
+                  inputs=[state.on_device(), ch.nq, x, com, self._bodies[key], wp.array(legs_, dtype=float, device=dev),
+                          wp.array(gains.astype(np.float32), dtype=float, device=dev), wp.vec3(*MID_FOOT), LEAD, REACH],
+                  outputs=[keys])
+        return PackedKeys(self.dofs, keys)
 
 
 def balanced_pelvis(ch, x, v, var, kp, kd, ref=MID_FOOT):

@@ -158,7 +158,7 @@ def test_the_feedback_movements_compute_the_kinematics_on_the_states_device(lib,
     import warpanim.motions.stand as stand_module
     import warpanim.motions.walk as walk_module
     seen = []
-    for module, names in ((stand_module, ("forward_kinematics",)),
+    for module, names in ((stand_module, ("body_motion_on_device",)),
                           (jump_module, ("forward_kinematics", "centre_of_mass_velocity")),
                           (walk_module, ("body_motion_on_device",))):  # the walk's per-tick kinematics (not its planning)
         for name in names:
@@ -286,6 +286,34 @@ def test_swing_correction_puts_the_ankle_where_asked_in_the_world_by_mujocos_kin
             foot = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"foot_{side}")]
             want = [ankle[i, k, 0], ankle[i, k, 1] + place[i], ankle[i, k, 3] - hip_z[i]]
             np.testing.assert_allclose(foot - hip, want, atol=1e-5)
+
+
+def test_stands_keys_kernel_poses_the_legs_as_the_numpy_balance_law_and_leg_ik_do(lib, ch):
+    """stand's keys, made in a Warp kernel (kernels/stand.py, float32), are those of the float64
+    numpy balance law and leg IK (motions/stand.py: balanced_pelvis, legs) for perturbed, moving
+    humanoids of body scales 0.85 to 1.15, each DOF keyed once, LEAD s ahead: within 2e-5 rad."""
+    from warpanim.dynamics import forward_kinematics, set_down
+    from warpanim.motions.legs import REACH, segments
+    from warpanim.motions.stand import LEAD, balanced_pelvis, legs
+    stand, n = lib["stand"], 16
+    rng = np.random.default_rng(3)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    q = crowd.rest_pose()
+    q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
+    q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]  # turned 0.4 rad, a little tilted
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    q = set_down(crowd, q, 5e-4)
+    qd = rng.normal(0.0, 0.2, (n, crowd.nv))
+    params = {"time": np.full(n, 5.0), "kp": rng.uniform(0.2, 1.0, n), "kd": rng.uniform(0.0, 0.3, n)}
+    keys = stand.keys(np.full(n, 0.5), MovementState(crowd, q, qd, None, np.zeros(n), device="cpu"), params)
+    var = np.arange(n)
+    x = forward_kinematics(crowd, q).astype(float)
+    l1, l2, _ = segments(crowd, var)
+    want = legs(crowd, x, q, var, balanced_pelvis(crowd, x, qd, var, params["kp"], params["kd"]), REACH * (l1 + l2))
+    for dof in stand.dofs:
+        times, values = keys[dof]
+        np.testing.assert_allclose(times, LEAD, rtol=1e-6)
+        np.testing.assert_allclose(values[:, 0], want.get(dof, np.zeros(n)), rtol=0, atol=2e-5, err_msg=dof)
 
 
 def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, device):

@@ -1,0 +1,58 @@
+"""The library stand's keys (motions/stand.py, ``Stand.keys``) on the simulation's device: the
+pelvis sent by the balance law over the feet, both legs posed for it in closed form (legs.py's
+``leg_ik``) from where the feet are, the spine straight; written as Simulation.upload_keys
+packs keys, for the spline fit on the device.
+
+Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right.
+"""
+
+import warp as wp
+
+from .legs import leg_ik
+
+wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
+
+@wp.kernel
+def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dtype=float), com: wp.array2d(dtype=float),
+                      body: wp.array(dtype=int), legs: wp.array2d(dtype=float), gains: wp.array2d(dtype=float),
+                      mid_foot: wp.vec3, lead: float, reach: float, keys: wp.array3d(dtype=float)):
+    """Launched over n instances. Inputs: state [n, >= nq + nv] their q, then qd (MuJoCo's
+    layout: qd's first two columns the root's horizontal velocity, m/s); x [n, nbody, 7] the
+    bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM and its velocity, as
+    wa.dynamics.body_motion_on_device gives them; body [3] the pelvis', left and right foot's
+    numbers in x; legs [n, 4] each instance's body scale, thigh and shin lengths and the hip
+    joints' distance from the pelvis' sagittal plane (m); gains [n, 2] kp and kd (s); mid_foot
+    the middle of the sole in the foot's frame at scale 1 (m); lead (s) the key's time ahead;
+    reach (of l1 + l2) the ankles' depth below the hips. Output: keys [n, 12, 2], per DOF (hip_flex,
+    hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex
+    and spine_bend) the key's time, then its value.
+
+    The CoM should move to -(kp e + kd v) from the middle of the feet, e its horizontal offset
+    from there and v the root's velocity: so the pelvis is sent by the difference, upright,
+    facing its heading, the ankles reach (l1 + l2) below the hips, where the feet are."""
+    i = wp.tid()
+    s, l1, l2, hip_y = legs[i, 0], legs[i, 1], legs[i, 2], legs[i, 3]
+    mid = wp.vec3(0.0, 0.0, 0.0)
+    for j in range(2):
+        b = body[1 + j]
+        r = wp.quat(x[i, b, 4], x[i, b, 5], x[i, b, 6], x[i, b, 3])
+        mid += 0.5 * (wp.vec3(x[i, b, 0], x[i, b, 1], x[i, b, 2]) + wp.quat_rotate(r, mid_foot * s))
+    e = wp.vec2(com[i, 0] - mid[0], com[i, 1] - mid[1])
+    goal = -(gains[i, 0] * e + gains[i, 1] * wp.vec2(state[i, nq], state[i, nq + 1]))
+    p = body[0]
+    pelvis = wp.vec2(x[i, p, 0], x[i, p, 1]) + goal - e
+    w, qx, qy, qz = state[i, 3], state[i, 4], state[i, 5], state[i, 6]
+    yaw = wp.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    fwd, left = wp.vec2(wp.cos(yaw), wp.sin(yaw)), wp.vec2(-wp.sin(yaw), wp.cos(yaw))
+    for j in range(2):
+        sign = 1.0 - 2.0 * float(j)
+        b = body[1 + j]
+        d = wp.vec2(x[i, b, 0], x[i, b, 1]) - (pelvis + sign * hip_y * left)
+        a = leg_ik(wp.vec3(wp.dot(d, fwd), wp.dot(d, left), -reach * (l1 + l2)), l1, l2, sign, reach)
+        for c in range(5):
+            keys[i, 5 * j + c, 0] = lead
+            keys[i, 5 * j + c, 1] = a[c]
+    for c in range(10, 12):
+        keys[i, c, 0] = lead
+        keys[i, c, 1] = 0.0
