@@ -15,6 +15,13 @@ vec5 = wp.types.vector(length=5, dtype=float)
 
 
 @wp.func
+def yaw(w: float, x: float, y: float, z: float):
+    """The heading (rad, about +Z) of the quaternion (w, x, y, z): where its +X points, from above
+    (the direction an upright pelvis of that orientation faces)."""
+    return wp.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@wp.func
 def leg_ik(p: wp.vec3, l1: float, l2: float, sign: float, reach: float):
     """The angles [5] that put the ankle at p from the hip (``sign`` +1 for the left leg, -1 for
     the right); an ankle out of reach is put at ``reach`` times l1 + l2 along the same direction."""

@@ -8,7 +8,7 @@ Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right
 
 import warp as wp
 
-from .legs import leg_ik
+from .legs import leg_ik, yaw
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
@@ -42,9 +42,8 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     goal = -(gains[i, 0] * e + gains[i, 1] * wp.vec2(state[i, nq], state[i, nq + 1]))
     p = body[0]
     pelvis = wp.vec2(x[i, p, 0], x[i, p, 1]) + goal - e
-    w, qx, qy, qz = state[i, 3], state[i, 4], state[i, 5], state[i, 6]
-    yaw = wp.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    fwd, left = wp.vec2(wp.cos(yaw), wp.sin(yaw)), wp.vec2(-wp.sin(yaw), wp.cos(yaw))
+    h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
+    fwd, left = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
     for j in range(2):
         sign = 1.0 - 2.0 * float(j)
         b = body[1 + j]

@@ -18,7 +18,7 @@ rows) what the walk's start fixed and what its ticks change. Legs: 0 left, 1 rig
 
 import warp as wp
 
-from .legs import swing_leg_correction, vec5
+from .legs import swing_leg_correction, vec5, yaw
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
@@ -140,12 +140,6 @@ def swing_at(P: WalkPlans, r: int, t: float):
 @wp.func
 def grid_point(P: WalkPlans, r: int, t: float):
     return wp.clamp(int(wp.round(t / P.dt)), 0, P.glen[r] - 1)
-
-
-@wp.func
-def yaw(w: float, x: float, y: float, z: float):
-    """The heading (rad, about +Z) of the quaternion (w, x, y, z): where its +X points, from above."""
-    return wp.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @wp.func

@@ -281,7 +281,7 @@ class Walk(ElementaryMovement):
             self._start(state, params, com.numpy()[:, :2].astype(float))
         tick, walkers, rows = self._tick(t, state, x, com)
         keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
-        leads, cols, held = self._on(dev)
+        _, leads, cols, held = self._device_constants(dev, state.ch)
         wp.launch(walk_keys_kernel, dim=(n, len(LEADS)), device=dev,
                   inputs=[self.plans.tables(dev), walkers, tick, rows, leads, cols, held, SWING_PITCH, REACH],
                   outputs=[keys])
@@ -304,11 +304,18 @@ class Walk(ElementaryMovement):
                                                                    _array(steps, dev, int), _array(real, dev),
                                                                    self._walkers(state)])
 
-    def _on(self, dev):
-        """LEADS, COLS and HELD as Warp arrays on device ``dev`` (uploaded once)."""
-        if dev not in self._constants:
-            self._constants[dev] = (_array(LEADS, dev), _array(COLS, dev, int), _array(HELD, dev))
-        return self._constants[dev]
+    def _device_constants(self, dev, ch):
+        """The walk's constants as kernels/walk.py's WalkLaws for character ch, and LEADS, COLS and
+        HELD as Warp arrays on device ``dev``: made once per device and character's bodies."""
+        key = (dev, tuple(ch.body_names))
+        if key not in self._constants:
+            laws = WalkLaws()
+            laws.clock_tau, laws.max_lag, laws.max_lead, laws.footing_tau = CLOCK_TAU, MAX_LAG, MAX_LEAD, FOOTING_TAU
+            laws.recover_from, laws.cross_max, laws.heading_max = RECOVER_FROM, CROSS_MAX, HEADING_MAX
+            laws.swing_ramp, laws.swing_hold = SWING_RAMP, SWING_HOLD
+            laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
+            self._constants[key] = (laws, _array(LEADS, dev), _array(COLS, dev, int), _array(HELD, dev))
+        return self._constants[key]
 
     def _walkers(self, state):
         """The walker records (kernels/walk.py, Walkers) of every instance, kept on the device."""
@@ -328,15 +335,11 @@ class Walk(ElementaryMovement):
         tick = WalkTick()
         for name, dtype, shape in TICK_FIELDS:
             setattr(tick, name, wp.empty((n,) + tuple(K if d == "K" else d for d in shape), dtype=dtype, device=dev))
-        laws = WalkLaws()
-        laws.clock_tau, laws.max_lag, laws.max_lead, laws.footing_tau = CLOCK_TAU, MAX_LAG, MAX_LEAD, FOOTING_TAU
-        laws.recover_from, laws.cross_max, laws.heading_max = RECOVER_FROM, CROSS_MAX, HEADING_MAX
-        laws.swing_ramp, laws.swing_hold = SWING_RAMP, SWING_HOLD
-        laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
+        laws, leads, _, _ = self._device_constants(dev, ch)
         rows = _array(state.rows, dev, int)
         wp.launch(walk_tick_kernel, dim=n, device=dev,
                   inputs=[P, walkers, laws, rows, _array(np.broadcast_to(t, n), dev), state.on_device(), ch.nq, x, com,
-                          self._on(dev)[0], tick])
+                          leads, tick])
         return tick, walkers, rows
 
     def lifted(self, t, state, params):
