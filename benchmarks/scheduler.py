@@ -1,7 +1,7 @@
 """What the scheduler costs: host time of a crowd changing movement, or walking with feedback.
 
     python benchmarks/scheduler.py [--device cuda:0] [--sizes 1024,8192] [--ticks 0.005,0.01,0.02]
-        [--movement arms|walk|stand]
+        [--movement arms|walk|stand|jump]
 
 * arms (the default): the built-in humanoid raises and lowers its arms in turn, 8 movements in
   sequence, each lasting 0.4-0.6 s (a different duration per instance, so that transitions
@@ -11,6 +11,9 @@
   at every tick: the scheduler's cost is then mostly the walk's.
 * stand: capability.py's stance crowd (joints perturbed by N(0, 0.02) rad, set down on the
   ground), the library's ``stand`` with its balance feedback at every tick.
+* jump: capability.py's jumping crowd (body scale U(0.85, 1.15), its seed, set down on the
+  ground at rest), the library's ``jump`` at its defaults (about 2 s), then ``stand``: both
+  recompute their keys from the state at every tick.
 Measured: the wall time of ``Scheduler.run`` for 4 s of simulated time, and the wall time of
 the simulation's steps within it (synchronised after each chunk); the host's share is the
 rest over the scheduler's wall time. There is no peer: neither MuJoCo nor MuJoCo Warp schedules
@@ -65,7 +68,7 @@ def plan():
 
 
 def setup(ch, n, dev, tick, movement):
-    """A simulation of n instances and its scheduler running ``movement`` (arms or walk)."""
+    """A simulation of n instances and its scheduler running ``movement`` (arms, walk, stand or jump)."""
     import capability
     if movement == "walk":
         return capability.walk_setup(n, dev, lambda stride: np.full(len(stride), 12), tick=tick)[:2]
@@ -73,6 +76,13 @@ def setup(ch, n, dev, tick, movement):
         sim = wa.Simulation(ch, n, device=dev, contact=capability.CONTACT)
         sim.set_state(capability.perturbed(ch, n, 0.02), np.zeros((n, ch.nv)))
         return sim, wa.Scheduler(sim, capability.library()["stand"], params={"time": 60.0}, tick=tick)
+    if movement == "jump":
+        lib = capability.library()
+        ch = ch.with_variants(body_scale=np.random.default_rng(2).uniform(0.85, 1.15, n))
+        sim = wa.Simulation(ch, n, device=dev, contact=capability.CONTACT)
+        sim.set_state(capability.set_down(ch, ch.rest_pose(), capability.STANDING_DEPTH), np.zeros((n, ch.nv)))
+        jump = wa.CompoundMovement("jump_stand", [[lib["jump"], lib["stand"]]])
+        return sim, wa.Scheduler(sim, jump, params={"stand.time": 60.0}, tick=tick)
     times = np.random.default_rng(0).uniform(0.4, 0.6, n)
     sim = wa.Simulation(ch, n, dt=1e-3, device=dev)
     return sim, wa.Scheduler(sim, plan(), params={"time": times}, tick=tick)
@@ -109,7 +119,7 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--sizes", default=None)
     p.add_argument("--ticks", default="0.005,0.01,0.02", help="scheduler tick intervals, s")
-    p.add_argument("--movement", choices=("arms", "walk", "stand"), default="arms")
+    p.add_argument("--movement", choices=("arms", "walk", "stand", "jump"), default="arms")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
@@ -130,6 +140,8 @@ def main(argv=None):
                     "stride, step time and body scale per instance)",
             "stand": "capability.py's stance crowd (library stand, keys recomputed from the state at every tick; "
                      "joints perturbed by N(0, 0.02) rad)",
+            "jump": "capability.py's jumping crowd (library jump, then stand, keys recomputed from the state at "
+                    "every tick; body scale per instance)",
             "arms": "8 arm movements in sequence of 0.4-0.6 s each"}[args.movement]
     report("scheduler", name, "scheduler.py", argv,
            f"Built-in humanoid, {what}, {DURATION:g} s simulated at "

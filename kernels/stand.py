@@ -1,7 +1,8 @@
 """The library stand's keys (motions/stand.py, ``Stand.keys``) on the simulation's device: the
 pelvis sent by the balance law over the feet, both legs posed for it in closed form (legs.py's
 ``leg_ik``) from where the feet are, the spine straight; written as Simulation.upload_keys
-packs keys, for the spline fit on the device.
+packs keys, for the spline fit on the device. The balance law (``balanced_pelvis``) and the
+legs' pose (``stance_legs``) are the jump's too (kernels/jump.py).
 
 Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right.
 """
@@ -11,6 +12,37 @@ import warp as wp
 from .legs import leg_ik, yaw
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
+
+@wp.func
+def balanced_pelvis(x: wp.array3d(dtype=float), com: wp.array2d(dtype=float), i: int, body: wp.array(dtype=int),
+                    ref: wp.vec3, v: wp.vec2, kp: float, kd: float):
+    """Where instance i's pelvis should be (world XY, m): moved so that the CoM goes to -(kp e + kd
+    v) from the middle of the feet's points ``ref`` (m in the foot's frame, at the instance's
+    scale), e its offset from there, v a horizontal velocity (m/s). x [n, nbody, 7] the bodies'
+    poses (position, quaternion wxyz), com [n, 6] the CoM and its velocity; body [3] the
+    pelvis', left and right foot's numbers in x."""
+    mid = wp.vec3(0.0, 0.0, 0.0)
+    for j in range(2):
+        b = body[1 + j]
+        r = wp.quat(x[i, b, 4], x[i, b, 5], x[i, b, 6], x[i, b, 3])
+        mid += 0.5 * (wp.vec3(x[i, b, 0], x[i, b, 1], x[i, b, 2]) + wp.quat_rotate(r, ref))
+    e = wp.vec2(com[i, 0] - mid[0], com[i, 1] - mid[1])
+    p = body[0]
+    return wp.vec2(x[i, p, 0], x[i, p, 1]) - (kp * e + kd * v) - e
+
+
+@wp.func
+def stance_leg(foot: wp.vec2, pelvis: wp.vec2, h: float, legs: wp.array2d(dtype=float), i: int, j: int,
+               depth: float, reach: float):
+    """Leg j's angles [5] for the pelvis upright at XY ``pelvis`` facing its heading h (rad), the
+    ankle ``depth`` m below the hip at XY ``foot`` (world), the foot level; legs [n, 4] each
+    instance's body scale, thigh and shin lengths and the hip joints' distance from the pelvis'
+    sagittal plane (m)."""
+    sign = 1.0 - 2.0 * float(j)
+    fwd, left = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
+    d = foot - (pelvis + sign * legs[i, 3] * left)
+    return leg_ik(wp.vec3(wp.dot(d, fwd), wp.dot(d, left), -depth), legs[i, 1], legs[i, 2], sign, reach)
 
 
 @wp.kernel
@@ -32,26 +64,16 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     from there and v the root's velocity: so the pelvis is sent by the difference, upright,
     facing its heading, the ankles reach (l1 + l2) below the hips, where the feet are."""
     i = wp.tid()
-    s, l1, l2, hip_y = legs[i, 0], legs[i, 1], legs[i, 2], legs[i, 3]
-    mid = wp.vec3(0.0, 0.0, 0.0)
-    for j in range(2):
-        b = body[1 + j]
-        r = wp.quat(x[i, b, 4], x[i, b, 5], x[i, b, 6], x[i, b, 3])
-        mid += 0.5 * (wp.vec3(x[i, b, 0], x[i, b, 1], x[i, b, 2]) + wp.quat_rotate(r, mid_foot * s))
-    e = wp.vec2(com[i, 0] - mid[0], com[i, 1] - mid[1])
-    goal = -(gains[i, 0] * e + gains[i, 1] * wp.vec2(state[i, nq], state[i, nq + 1]))
-    p = body[0]
-    pelvis = wp.vec2(x[i, p, 0], x[i, p, 1]) + goal - e
+    pelvis = balanced_pelvis(x, com, i, body, mid_foot * legs[i, 0], wp.vec2(state[i, nq], state[i, nq + 1]),
+                             gains[i, 0], gains[i, 1])
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
-    fwd, left = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
     for j in range(2):
-        sign = 1.0 - 2.0 * float(j)
         b = body[1 + j]
-        d = wp.vec2(x[i, b, 0], x[i, b, 1]) - (pelvis + sign * hip_y * left)
-        a = leg_ik(wp.vec3(wp.dot(d, fwd), wp.dot(d, left), -reach * (l1 + l2)), l1, l2, sign, reach)
+        a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, legs, i, j, reach * (legs[i, 1] + legs[i, 2]), reach)
         for c in range(5):
             keys[i, 5 * j + c, 0] = lead
             keys[i, 5 * j + c, 1] = a[c]
     for c in range(10, 12):
         keys[i, c, 0] = lead
         keys[i, c, 1] = 0.0
+

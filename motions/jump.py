@@ -18,6 +18,15 @@ the ground (or, if the body never leaves it, 0.1 s after the planned take-off). 
 keyed: swinging them as the keyed jump did pitched the body back (docs/motions.md has what was
 measured).
 
+The keys are made in one Warp kernel on the simulation's device (kernels/jump.py, float32: the
+state gathered there, its contacts included, the bodies and the CoM from
+``wa.dynamics.body_motion_on_device``; the records of take-off and touch-down kept there), with the
+stand's balance law and leg pose (kernels/stand.py), and handed to the spline fit as PackedKeys;
+tests/test_library.py checks them against this law in float64 numpy (within 5e-5 rad). On an
+H200, 8,192 humanoids jumping, then standing: 8.0 ms of host work per tick against 67.3 ms with
+the numpy; the jump sweep (benchmarks/sweep.py, 16,384 variants) 2,244 variants / s against 546
+(RESULTS.md, 2026-12-24).
+
 Why not keys: the keyed jump this replaces (same parameters) did not leave the ground. At 1 rad
 of crouch an upright pelvis over the feet needs about 0.5 rad of ankle dorsiflexion, more than
 the ankle then had, so the feet tipped onto their heels; and a push of 0.15 s asked the knees
@@ -28,15 +37,17 @@ the numbers.
 from __future__ import annotations
 
 import numpy as np
+import warp as wp
 
+from warpanim._warp import resolve_device
 from warpanim.conditions import All, Elapsed, Support
-from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
-from warpanim.movement import ElementaryMovement
+from warpanim.dynamics import body_motion_on_device
+from warpanim.kernels.jump import JumpLaws, jump_keys_kernel
+from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
-from warpanim.rotations import heading
 
-from .legs import REACH, SIDE_SIGN, centre_of_mass, segments
-from .stand import LEGS, MID_FOOT, balanced_pelvis, legs
+from .legs import REACH, segments
+from .stand import LEGS, MID_FOOT
 
 LEADS = 0.02 * np.arange(1, 6)  # s: each tick keys the jump this far ahead
 LEAN = 0.5  # rad of trunk lean (spine_flex) per rad of the knees' bend
@@ -44,11 +55,6 @@ AIR = 0.3  # rad: the knee's bend in flight
 ABSORB, RECOVER = 0.15, 0.75  # s from touch-down to the landing's deepest point, and back to standing
 BALANCE_AT = np.array([0.065, 0.0, 0.0])  # m in the foot's frame: the CoM is kept over this point,
 # 1.5 cm ahead of stand's middle of the sole (MID_FOOT): over the middle, most falls tipped back after landing
-
-
-def smooth(u):
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3 - 2 * u)
 
 
 class Jump(ElementaryMovement):
@@ -69,56 +75,34 @@ class Jump(ElementaryMovement):
     final = All(Support("feet"), Elapsed(at_least=1.0, relative=True))
     feedback = True
 
+    def __init__(self):
+        self._constants = {}  # per device, bodies and support points: JumpLaws, the body numbers, the feet's columns, LEADS
+
     def duration(self, params):
         return np.asarray(params["crouch"]) + np.asarray(params["hold"]) + np.asarray(params["push"]) + 1.2
 
     def keys(self, t, state, params):
-        ch, n = state.character, len(state.q)
-        q, qd = state.q.astype(float), state.qd.astype(float)
+        ch, n = state.character, len(state.rows)
+        dev = resolve_device(state.device)  # the simulation's: the keys stay there
+        x, com = body_motion_on_device(ch, state.on_device(), device=dev)
         var = np.arange(n) % ch.num_variants
-        p = {k: np.asarray(params[k], float) for k in ("depth", "crouch", "hold", "push", "land")}
-        start = p["crouch"] + p["hold"]  # s: the push's beginning
-        off = start + p["push"]  # s: take-off as planned
-        feet = state.touching("feet")
-        if np.all(t == 0):
-            state.keep("left", np.zeros(n, bool))  # both feet have left the ground
-            state.keep("down", np.full(n, np.inf))  # s: touch-down
-        left, down = state.kept("left"), state.kept("down")
-        left = left | ((t > start) & ~feet)
-        down = np.where(np.isinf(down) & ((left & feet) | (~left & (t >= off + 0.1))), t, down)
-        state.keep("left", left)
-        state.keep("down", down)
-        u = t[:, None] + LEADS  # [n, K]: the keys' times since the start
-        d, la = p["depth"][:, None], p["land"][:, None]
-        push = np.clip((u - start[:, None]) / p["push"][:, None], 0.0, 1.0)
-        bend = d * smooth(u / p["crouch"][:, None])  # crouch, then hold
-        bend = np.where(u >= start[:, None], d * np.cos(0.5 * np.pi * push), bend)  # push: fastest at take-off
-        since = u - down[:, None]
-        air = (u >= off[:, None]) & (since < 0)
-        bend = np.where(air, AIR * smooth((u - off[:, None]) / 0.1), bend)
-        landing = np.where(since < ABSORB, AIR + (la - AIR) * smooth(since / ABSORB),
-                           la * (1 - smooth((since - ABSORB) / RECOVER)))
-        bend = np.where(since >= 0, landing, bend)
-        l1, l2, hip_y = segments(ch, var)
-        L1, L2 = l1[:, None], l2[:, None]
-        height = np.minimum(np.sqrt(L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * np.cos(bend)), REACH * (L1 + L2))
-        x = forward_kinematics(ch, q, device=state.device).astype(float)
-        # the balance damps the root's velocity, from the touch-down the CoM's: the trunk's lean and
-        # straightening in the landing move the root about the CoM (docs/motions.md, `jump`)
-        landed = t >= down
-        v = qd[:, :2]
-        if landed.any():
-            v = np.where(landed[:, None], centre_of_mass_velocity(ch, q, qd, device=state.device)[:, :2], v)
-        pelvis = balanced_pelvis(ch, x, v, var, params["kp"], params["kd"], BALANCE_AT)
-        com = centre_of_mass(ch, x, var)  # the feet in the air: their middle below the capture point
-        h = np.maximum(com[:, 2] - x[:, ch.body_names.index("foot_l"), 2], 0.1)
-        capture = com[:, :2] + qd[:, :2] * np.sqrt(h / 9.81)[:, None]
-        yaw = heading(q[:, 3:7])
-        fwd, side = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
-        mid = capture - (MID_FOOT[0] * ch.body_scale[var])[:, None] * fwd  # the ankles' middle
-        ankles = np.stack([mid + (SIDE_SIGN[s] * hip_y)[:, None] * side for s in "lr"], 1)
-        out = legs(ch, x, q, var, pelvis, height, ankles, ~feet | np.any(air, 1))
-        out["spine_flex"], out["spine_bend"] = LEAN * bend, np.zeros_like(bend)
-        T = np.broadcast_to(LEADS, bend.shape)
-        return {dof: (T, v) for dof, v in out.items()}
-
+        f = lambda a, dtype=float: wp.array(np.ascontiguousarray(a, np.int32 if dtype is int else np.float32),  # noqa: E731
+                                            dtype=dtype, device=dev)
+        column = lambda k: np.broadcast_to(np.asarray(params[k], float), n)  # noqa: E731
+        key = (dev, tuple(ch.body_names), tuple(ch.support_point_names))
+        if key not in self._constants:
+            laws = JumpLaws()
+            laws.lean, laws.air, laws.absorb, laws.recover, laws.reach = LEAN, AIR, ABSORB, RECOVER, REACH
+            laws.balance_at, laws.mid_foot = wp.vec3(*BALANCE_AT), wp.vec3(*MID_FOOT)
+            body = f([ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")], int)
+            self._constants[key] = (laws, body, f(ch.nq + ch.nv + ch.support_group("feet"), int), f(LEADS))
+        laws, body, feet, leads = self._constants[key]
+        keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
+        wp.launch(jump_keys_kernel, dim=n, device=dev,
+                  inputs=[state.on_device(), ch.nq, feet, x, com, body,
+                          f(np.stack([ch.body_scale[var], *segments(ch, var)], 1)),
+                          f(np.stack([column(k) for k in ("depth", "crouch", "hold", "push", "land")], 1)),
+                          f(np.stack([column("kp"), column("kd")], 1)), f(np.broadcast_to(t, n)), f(state.rows, int),
+                          state.on_device("left", (), int), state.on_device("down", (), float), leads, laws],
+                  outputs=[keys])
+        return PackedKeys(self.dofs, keys)

@@ -12,9 +12,10 @@ are, so that the two legs never push against each other through the ground:
 
 The keys are made in one Warp kernel on the simulation's device (kernels/stand.py, float32; the
 state gathered there, the bodies and the CoM from ``wa.dynamics.body_motion_on_device``) and
-handed to the spline fit as PackedKeys. ``balanced_pelvis`` and ``legs`` below are the same law
-and IK in numpy, which the jump uses and tests/test_library.py checks the kernel against (within
-2e-5 rad). On an H200, 8,192 humanoids standing: 6.2 ms of host work per tick against 136.6 ms
+handed to the spline fit as PackedKeys; the jump's kernel (kernels/jump.py) shares its balance
+law and leg pose. ``balanced_pelvis`` and ``legs`` below are the same law and IK in numpy, the
+float64 reference tests/test_library.py checks the stand's kernel (within 2e-5 rad) and the
+jump's (within 5e-5 rad) against. On an H200, 8,192 humanoids standing: 6.2 ms of host work per tick against 136.6 ms
 with the numpy (benchmarks/scheduler.py --movement stand; RESULTS.md).
 
 Measured capability: benchmarks/capability.py (RESULTS.md, "capability"). Against the ankle

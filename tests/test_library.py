@@ -159,7 +159,7 @@ def test_the_feedback_movements_compute_the_kinematics_on_the_states_device(lib,
     import warpanim.motions.walk as walk_module
     seen = []
     for module, names in ((stand_module, ("body_motion_on_device",)),
-                          (jump_module, ("forward_kinematics", "centre_of_mass_velocity")),
+                          (jump_module, ("body_motion_on_device",)),
                           (walk_module, ("body_motion_on_device",))):  # the walk's per-tick kinematics (not its planning)
         for name in names:
             def spy(*args, _f=getattr(module, name), _name=name, device=None, **kwargs):
@@ -175,7 +175,7 @@ def test_the_feedback_movements_compute_the_kinematics_on_the_states_device(lib,
             state = MovementState(ch, q, np.zeros((n, ch.nv)), np.ones((n, len(ch.support_point_names)), bool),
                                   np.full(n, t), memo=memo, device=device)
             m.keys(np.full(n, t), state, {p.name: np.full(n, p.default, float) for p in m.params})
-    assert {name for name, _ in seen} == {"forward_kinematics", "centre_of_mass_velocity", "body_motion_on_device"}
+    assert len(seen) == 4 and {name for name, _ in seen} == {"body_motion_on_device"}
     assert all(d == device for _, d in seen), seen
 
 
@@ -314,6 +314,99 @@ def test_stands_keys_kernel_poses_the_legs_as_the_numpy_balance_law_and_leg_ik_d
         times, values = keys[dof]
         np.testing.assert_allclose(times, LEAD, rtol=1e-6)
         np.testing.assert_allclose(values[:, 0], want.get(dof, np.zeros(n)), rtol=0, atol=2e-5, err_msg=dof)
+
+
+def _jump_keys(crowd, t, q, qd, feet, left, down, params):
+    """The jump's keys {dof: values [n, K]} and its records (left, down) after the tick, in
+    float64 numpy: the law of motions/jump.py as it ran on the host before its kernel."""
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
+    from warpanim.motions.jump import ABSORB, AIR, BALANCE_AT, LEADS, LEAN, RECOVER
+    from warpanim.motions.legs import REACH, SIDE_SIGN, centre_of_mass, segments
+    from warpanim.motions.stand import MID_FOOT, balanced_pelvis, legs
+    from warpanim.rotations import heading
+    def smooth(u):
+        u = np.clip(u, 0.0, 1.0)
+        return u * u * (3 - 2 * u)
+
+    n = len(q)
+    var = np.arange(n)
+    p = {k: np.asarray(params[k], float) for k in ("depth", "crouch", "hold", "push", "land")}
+    start = p["crouch"] + p["hold"]
+    off = start + p["push"]
+    left = left | ((t > start) & ~feet)
+    down = np.where(np.isinf(down) & ((left & feet) | (~left & (t >= off + 0.1))), t, down)
+    u = t[:, None] + LEADS
+    d, la = p["depth"][:, None], p["land"][:, None]
+    push = np.clip((u - start[:, None]) / p["push"][:, None], 0.0, 1.0)
+    bend = d * smooth(u / p["crouch"][:, None])
+    bend = np.where(u >= start[:, None], d * np.cos(0.5 * np.pi * push), bend)
+    since = u - down[:, None]
+    air = (u >= off[:, None]) & (since < 0)
+    bend = np.where(air, AIR * smooth((u - off[:, None]) / 0.1), bend)
+    landing = np.where(since < ABSORB, AIR + (la - AIR) * smooth(since / ABSORB),
+                       la * (1 - smooth((since - ABSORB) / RECOVER)))
+    bend = np.where(since >= 0, landing, bend)
+    l1, l2, hip_y = segments(crowd, var)
+    L1, L2 = l1[:, None], l2[:, None]
+    height = np.minimum(np.sqrt(L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * np.cos(bend)), REACH * (L1 + L2))
+    x = forward_kinematics(crowd, q).astype(float)
+    v = np.where((t >= down)[:, None], centre_of_mass_velocity(crowd, q, qd)[:, :2], qd[:, :2])
+    pelvis = balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], BALANCE_AT)
+    com = centre_of_mass(crowd, x, var)
+    h = np.maximum(com[:, 2] - x[:, crowd.body_names.index("foot_l"), 2], 0.1)
+    capture = com[:, :2] + qd[:, :2] * np.sqrt(h / 9.81)[:, None]
+    yaw = heading(q[:, 3:7])
+    fwd, side = np.stack([np.cos(yaw), np.sin(yaw)], 1), np.stack([-np.sin(yaw), np.cos(yaw)], 1)
+    mid = capture - (MID_FOOT[0] * crowd.body_scale[var])[:, None] * fwd
+    ankles = np.stack([mid + (SIDE_SIGN[s] * hip_y)[:, None] * side for s in "lr"], 1)
+    out = legs(crowd, x, q, var, pelvis, height, ankles, ~feet | np.any(air, 1))
+    out["spine_flex"], out["spine_bend"] = LEAN * bend, np.zeros_like(bend)
+    return out, left, down
+
+
+def test_jumps_keys_kernel_keys_the_jump_as_its_float64_law_does(lib, ch):
+    """jump's keys, made in a Warp kernel (kernels/jump.py, float32), are those of the jump's law
+    in float64 numpy (_jump_keys) for perturbed, moving humanoids of body scales 0.85 to 1.15 at
+    every phase of the jump (crouch, hold, push, flight with the feet sent below the capture
+    point, touch-down, landing), some feet on the ground and some not: within 5e-5 rad; and
+    both keep the same records (both feet have left the ground; the touch-down)."""
+    from warpanim.dynamics import set_down
+    from warpanim.motions.jump import LEADS
+    jump, n = lib["jump"], 24
+    rng = np.random.default_rng(5)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    q = crowd.rest_pose()
+    q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
+    q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    q = set_down(crowd, q, 5e-4)
+    q[n // 2:, 2] += 0.1  # half of them in the air
+    qd = rng.normal(0.0, 0.3, (n, crowd.nv))
+    params = {"depth": rng.uniform(0.5, 1.2, n), "crouch": rng.uniform(0.3, 0.6, n), "hold": rng.uniform(0, 0.2, n),
+              "push": rng.uniform(0.15, 0.35, n), "land": rng.uniform(0.4, 1.0, n), "kp": rng.uniform(0.2, 1.0, n),
+              "kd": rng.uniform(0.0, 0.3, n)}
+    t = rng.uniform(0.05, 2.0, n)
+    feet = np.arange(n) < n // 2
+    support = np.zeros((n, len(crowd.support_point_names)), bool)
+    support[:, crowd.support_group("feet")] = feet[:, None]
+    left = rng.random(n) < 0.5
+    down = np.where(rng.random(n) < 0.5, np.inf, t - rng.uniform(0.0, 0.8, n))
+    memo = {}
+    state = MovementState(crowd, q, qd, support, t, memo=memo, device="cpu")
+    state.keep("left", left.astype(np.int32))
+    state.keep("down", np.where(np.isinf(down), 1e30, down))
+    state.on_device("left", (), int).assign(left.astype(np.int32))
+    state.on_device("down", (), float).assign(np.where(np.isinf(down), 1e30, down).astype(np.float32))
+    keys = jump.keys(t, state, params)
+    want, left_after, down_after = _jump_keys(crowd, t, q, qd, feet, left, down, params)
+    for dof in jump.dofs:
+        times, values = keys[dof]
+        np.testing.assert_allclose(times, np.broadcast_to(LEADS, times.shape), rtol=1e-6)
+        np.testing.assert_allclose(values, want[dof], rtol=0, atol=5e-5, err_msg=dof)
+    np.testing.assert_array_equal(state.kept("left") == 1, left_after)
+    got = state.kept("down")
+    np.testing.assert_array_equal(got >= 1e29, np.isinf(down_after))
+    np.testing.assert_allclose(got[~np.isinf(down_after)], down_after[~np.isinf(down_after)], rtol=1e-6)
 
 
 def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, device):

@@ -139,16 +139,20 @@ class MovementState:
     time = property(lambda self: self._read()[3])
 
     def on_device(self, name=None, shape=(), dtype=float):
-        """With no name: q and qd [n, >= nq + nv] (float32; q's columns, then qd's) as a Warp array
-        on ``device``. With a name: the values [size, *shape] of ``dtype`` kept under it for every
+        """With no name: the state [n, nq + nv + nsp + 1] (float32; q's columns, qd's, each
+        support point's 1 where it touches, else 0, and the time), as Simulation.rows_state gathers
+        it, as a Warp array on ``device``. With a name: the values [size, *shape] of ``dtype`` kept under it for every
         instance, as a Warp array on ``device`` that a feedback kernel reads and writes at its
         instances' rows (made with zeros; grown, keeping its rows, when more instances come);
         ``keep`` and ``kept`` read and write it too."""
         dev = resolve_device(self.device)
         if name is None:
             if self._device is None:
-                self._device = wp.array(np.concatenate([self.q, self.qd], 1).astype(np.float32), dtype=float,
-                                        device=dev)
+                n = len(self.rows)
+                support = np.zeros((n, len(self.ch.support_point_names))) if self.support is None else self.support
+                time = np.zeros(n) if self.time is None else np.broadcast_to(self.time, n)
+                self._device = wp.array(np.concatenate([self.q, self.qd, support, np.reshape(time, (n, 1))], 1)
+                                        .astype(np.float32), dtype=float, device=dev)
             return self._device
         store, shape, dtype = self.memo.get(name), tuple(shape), {float: wp.float32, int: wp.int32}.get(dtype, dtype)
         if not isinstance(store, wp.array) or store.shape[1:] != shape or store.dtype != dtype:
