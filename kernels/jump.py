@@ -41,15 +41,16 @@ def smooth(u: float):
 @wp.func
 def flying(u: float, p: wp.array2d(dtype=float), i: int, down: float):
     """Whether instance i is in the air at u s since the jump began: after its planned take-off
-    (p [n, 5]: depth, crouch, hold, push, land), before its touch-down ``down`` (s, NEVER
-    before it is seen)."""
+    (p [n, 6]: depth, crouch, hold, push, land, ...), before its touch-down ``down`` (s, NEVER
+    before it is seen); times on the jump's clock (kernel's docstring)."""
     return u >= p[i, 1] + p[i, 2] + p[i, 3] and u < down
 
 
 @wp.func
 def knee_bend(u: float, p: wp.array2d(dtype=float), i: int, down: float, laws: JumpLaws):
-    """The knees' bend (rad) at u s since the jump began, for instance i's parameters p [n, 5]
-    (depth, crouch, hold, push, land) and touch-down ``down`` (s, NEVER before it is seen)."""
+    """The knees' bend (rad) at u s since the jump began, for instance i's parameters p [n, 6]
+    (depth, crouch, hold, push, land, ...) and touch-down ``down`` (s, NEVER before it is seen);
+    times on the jump's clock."""
     depth, crouch, hold, push, land = p[i, 0], p[i, 1], p[i, 2], p[i, 3], p[i, 4]
     start = crouch + hold
     bend = depth * smooth(u / crouch)  # crouch, then hold
@@ -78,9 +79,9 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     x [n, nbody, 7] the bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM
     and its velocity, as wa.dynamics.body_motion_on_device gives them; body [3] the pelvis',
     left and right foot's numbers in x; legs [n, 4] each instance's body scale, thigh and shin
-    lengths and the hip joints' distance from the pelvis' sagittal plane (m); p [n, 5] the
-    jump's depth, crouch, hold, push, land; gains [n, 2] kp and kd (s); t [n] s since the jump
-    began; rows [n] the instances' numbers, whose records ``left`` (both feet have left the
+    lengths and the hip joints' distance from the pelvis' sagittal plane (m); p [n, 6] the
+    jump's depth, crouch, hold, push, land (its times at body scale 1) and the factor ts its
+    times are stretched by; gains [n, 2] kp and kd (s); t [n] s since the jump began; rows [n] the instances' numbers, whose records ``left`` (both feet have left the
     ground: 1) and ``down`` (s: the touch-down) are kept from tick to tick and set at t = 0;
     leads [K] s, the keys' times ahead. Output: keys [n, 12, 2 K], per DOF (hip_flex, hip_abd,
     knee_flex, ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex and
@@ -90,14 +91,15 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     if now == 0.0:
         left[R] = 0
         down[R] = NEVER
+    ts = p[i, 5]  # the jump's times are at body scale 1: its law runs on the clock now / ts
     start, off = p[i, 1] + p[i, 2], p[i, 1] + p[i, 2] + p[i, 3]
     touching = int(0)
     for k in range(feet.shape[0]):
         if state[i, feet[k]] > 0.5:
             touching = 1
-    if now > start and touching == 0:
+    if now / ts > start and touching == 0:
         left[R] = 1
-    if down[R] == NEVER and ((left[R] == 1 and touching == 1) or (left[R] == 0 and now >= off + 0.1)):
+    if down[R] == NEVER and ((left[R] == 1 and touching == 1) or (left[R] == 0 and now / ts >= off + 0.1)):
         down[R] = now
     s, l1, l2 = legs[i, 0], legs[i, 1], legs[i, 2]
     # the balance damps the root's velocity, from the touch-down the CoM's (motions/jump.py)
@@ -110,7 +112,7 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     # off the ground, or flying at any key: the feet below the capture point, hip width apart
     placed = touching == 0
     for k in range(leads.shape[0]):
-        if flying(now + leads[k], p, i, down[R]):
+        if flying((now + leads[k]) / ts, p, i, down[R] / ts):
             placed = True
     fl = body[1]
     lift = wp.max(com[i, 2] - x[i, fl, 2], 0.1)
@@ -118,7 +120,7 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     mid = capture - laws.mid_foot[0] * s * fwd  # the ankles' middle
     K = leads.shape[0]
     for k in range(K):
-        bend = knee_bend(now + leads[k], p, i, down[R], laws)
+        bend = knee_bend((now + leads[k]) / ts, p, i, down[R] / ts, laws)
         depth = wp.min(wp.sqrt(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * wp.cos(bend)), laws.reach * (l1 + l2))
         for j in range(2):
             b = body[1 + j]

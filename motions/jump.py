@@ -18,6 +18,15 @@ the ground (or, if the body never leaves it, 0.1 s after the planned take-off). 
 keyed: swinging them as the keyed jump did pitched the body back (docs/motions.md has what was
 measured).
 
+Its times (``crouch``, ``hold``, ``push``, and the law's own: the flight's and the landing's)
+are at body scale 1: a body of scale s runs them s^(similar / 2) times as long, so that at the
+default (similar 1) bodies of every size jump alike (dynamic similarity, as the walk plans its
+gait; the nominal duration is that at scale 1). At the times as given (similar 0) a large body
+is weaker for its weight (muscle torque s^3 against gravity's s^4) and pushed as fast: of 256
+humanoids of scale U(0.85, 1.15) jumping from rest 88.3 % land and stand, every fall above
+scale 1.05; made similar, all 256 (CPU); of 1,024 on an H200, 99.8 % against 88.8 %
+(capability.py's jump; RESULTS.md, 2026-12-24).
+
 The keys are made in one Warp kernel on the simulation's device (kernels/jump.py, float32: the
 state gathered there, its contacts included, the bodies and the CoM from
 ``wa.dynamics.body_motion_on_device``; the records of take-off and touch-down kept there), with the
@@ -69,7 +78,10 @@ class Jump(ElementaryMovement):
                     "(shorter asks for more muscle speed)"),
               Param("land", "float", (0.2, 1.3), 0.7, "rad", "knee flexion that absorbs the landing"),
               Param("kp", "float", (0.0, 10.0), 0.5, "", "balance: CoM sent to -kp times its offset from the feet"),
-              Param("kd", "float", (0.0, 2.0), 0.1, "s", "and to -kd times its velocity"))
+              Param("kd", "float", (0.0, 2.0), 0.1, "s", "and to -kd times its velocity"),
+              Param("similar", "float", (0.0, 1.0), 1.0, "", "crouch, hold and push (and the landing's times) "
+                    "are at body scale 1: a body of scale s takes s^(similar / 2) times as long (1: dynamically "
+                    "similar; 0: as given)"))
     initial = Support("feet")
     intermediate = Support("body", present=False)
     final = All(Support("feet"), Elapsed(at_least=1.0, relative=True))
@@ -101,7 +113,8 @@ class Jump(ElementaryMovement):
         wp.launch(jump_keys_kernel, dim=n, device=dev,
                   inputs=[state.on_device(), ch.nq, feet, x, com, body,
                           f(np.stack([ch.body_scale[var], *segments(ch, var)], 1)),
-                          f(np.stack([column(k) for k in ("depth", "crouch", "hold", "push", "land")], 1)),
+                          f(np.stack([column(k) for k in ("depth", "crouch", "hold", "push", "land")]
+                                     + [ch.body_scale[var] ** (0.5 * column("similar"))], 1)),
                           f(np.stack([column("kp"), column("kd")], 1)), f(np.broadcast_to(t, n)), f(state.rows, int),
                           state.on_device("left", (), int), state.on_device("down", (), float), leads, laws],
                   outputs=[keys])

@@ -331,16 +331,17 @@ def _jump_keys(crowd, t, q, qd, feet, left, down, params):
     n = len(q)
     var = np.arange(n)
     p = {k: np.asarray(params[k], float) for k in ("depth", "crouch", "hold", "push", "land")}
+    ts = crowd.body_scale[var] ** (0.5 * np.asarray(params["similar"], float))  # the jump's clock: t / ts
     start = p["crouch"] + p["hold"]
     off = start + p["push"]
-    left = left | ((t > start) & ~feet)
-    down = np.where(np.isinf(down) & ((left & feet) | (~left & (t >= off + 0.1))), t, down)
-    u = t[:, None] + LEADS
+    left = left | ((t / ts > start) & ~feet)
+    down = np.where(np.isinf(down) & ((left & feet) | (~left & (t / ts >= off + 0.1))), t, down)
+    u = (t[:, None] + LEADS) / ts[:, None]
     d, la = p["depth"][:, None], p["land"][:, None]
     push = np.clip((u - start[:, None]) / p["push"][:, None], 0.0, 1.0)
     bend = d * smooth(u / p["crouch"][:, None])
     bend = np.where(u >= start[:, None], d * np.cos(0.5 * np.pi * push), bend)
-    since = u - down[:, None]
+    since = u - (down / ts)[:, None]
     air = (u >= off[:, None]) & (since < 0)
     bend = np.where(air, AIR * smooth((u - off[:, None]) / 0.1), bend)
     landing = np.where(since < ABSORB, AIR + (la - AIR) * smooth(since / ABSORB),
@@ -368,8 +369,9 @@ def test_jumps_keys_kernel_keys_the_jump_as_its_float64_law_does(lib, ch):
     """jump's keys, made in a Warp kernel (kernels/jump.py, float32), are those of the jump's law
     in float64 numpy (_jump_keys) for perturbed, moving humanoids of body scales 0.85 to 1.15 at
     every phase of the jump (crouch, hold, push, flight with the feet sent below the capture
-    point, touch-down, landing), some feet on the ground and some not: within 5e-5 rad; and
-    both keep the same records (both feet have left the ground; the touch-down)."""
+    point, touch-down, landing), its times made similar to body scale 1 by random shares, some
+    feet on the ground and some not: within 5e-5 rad; and both keep the same records (both feet
+    have left the ground; the touch-down)."""
     from warpanim.dynamics import set_down
     from warpanim.motions.jump import LEADS
     jump, n = lib["jump"], 24
@@ -384,7 +386,7 @@ def test_jumps_keys_kernel_keys_the_jump_as_its_float64_law_does(lib, ch):
     qd = rng.normal(0.0, 0.3, (n, crowd.nv))
     params = {"depth": rng.uniform(0.5, 1.2, n), "crouch": rng.uniform(0.3, 0.6, n), "hold": rng.uniform(0, 0.2, n),
               "push": rng.uniform(0.15, 0.35, n), "land": rng.uniform(0.4, 1.0, n), "kp": rng.uniform(0.2, 1.0, n),
-              "kd": rng.uniform(0.0, 0.3, n)}
+              "kd": rng.uniform(0.0, 0.3, n), "similar": rng.uniform(0.0, 1.0, n)}
     t = rng.uniform(0.05, 2.0, n)
     feet = np.arange(n) < n // 2
     support = np.zeros((n, len(crowd.support_point_names)), bool)
