@@ -450,24 +450,26 @@ def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
 
 
 def test_jump_leaves_the_ground_lands_and_stands(lib, device):
-    """Humanoids of body scale 0.9, 1.0 and 1.1 jump at the defaults (the feedback jump), then
-    stand 1 s: each has both feet off the ground for at least 50 ms, its pelvis rises at least
-    3 cm above standing, and it ends upright with no condition failed."""
+    """Humanoids of body scale 0.85 to 1.15 jump at the defaults (the feedback jump, its times
+    made similar to body scale 1), then stand 1 s: each has both feet off the ground for at
+    least 50 ms, its pelvis rises at least 3 cm above standing, and it ends upright with no
+    condition failed. (With the times as given, similar 0, those of scale 1.1 and 1.15 fall.)"""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
-    scale = np.array([0.9, 1.0, 1.1])
+    scale = np.array([0.85, 0.9, 1.0, 1.1, 1.15])
+    n = len(scale)
     ch = wa.load_character("humanoid").with_variants(body_scale=scale)
-    sim = wa.Simulation(ch, 3, device=device)
-    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((3, ch.nv)))
+    sim = wa.Simulation(ch, n, device=device)
+    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((n, ch.nv)))
     z0 = sim.q[:, 2].copy()
     sched = wa.Scheduler(sim, CompoundMovement("jump_stand", [[lib["jump"], lib["stand"]]]),
                          params={"stand.time": 1.0}, tick=0.01)
-    air, top, feet = np.zeros(3), z0.copy(), ch.support_group("feet")
+    air, top, feet = np.zeros(n), z0.copy(), ch.support_group("feet")
     while sched.running.any():
         sched.run(duration=0.01)
         air += 0.01 * ~sim.support[:, feet].any(1)
         top = np.maximum(top, sim.q[:, 2])
-    assert list(sched.status) == [DONE] * 3, [sched.why(i) for i in range(3)]
+    assert list(sched.status) == [DONE] * n, [sched.why(i) for i in range(n)]
     assert np.all(air >= 0.05) and np.all(top - z0 >= 0.03), (air, top - z0)
     assert np.all(sim.q[:, 2] > 0.95 * z0)
 
