@@ -474,6 +474,29 @@ def test_jump_leaves_the_ground_lands_and_stands(lib, device):
     assert np.all(sim.q[:, 2] > 0.95 * z0)
 
 
+def test_jump_twice_jumps_twice_and_stands_across_body_scales(lib, device):
+    """jump_twice (two jumps, a 0.3 s stand between them), then 1 s of stand, for humanoids of
+    body scale 0.85 to 1.15: each ends with no condition failed, upright, after at least 0.1 s
+    in all with both feet off the ground (what two flights of 50 ms give)."""
+    from warpanim.dynamics import set_down
+    from warpanim.scheduler import DONE
+    scale = np.array([0.85, 0.95, 1.05, 1.15])
+    n = len(scale)
+    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+    sim = wa.Simulation(ch, n, device=device)
+    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((n, ch.nv)))
+    z0 = sim.q[:, 2].copy()
+    sched = wa.Scheduler(sim, CompoundMovement("jumps_stand", [[lib["jump_twice"], lib["stand"]]]),
+                         params={"stand.time": 1.0}, tick=0.01)
+    air, feet = np.zeros(n), ch.support_group("feet")
+    while sched.running.any():
+        sched.run(duration=0.01)
+        air += 0.01 * ~sim.support[:, feet].any(1)
+    assert list(sched.status) == [DONE] * n, [sched.why(i) for i in range(n)]
+    assert np.all(air >= 0.1), air
+    assert np.all(sim.q[:, 2] > 0.95 * z0)
+
+
 def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, device):
     """Two humanoids of body scale 0.9 and 1.1 walk six steps of 0.25 m (stride 0.5 m, the gait
     made similar to scale 1 for each) with the library's walk_steps (walk, then stand): both
