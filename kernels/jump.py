@@ -1,5 +1,6 @@
 """The library jump's keys (motions/jump.py, ``Jump.keys``) on the simulation's device: the
-knees' bend over the jump's phases (crouch, hold, push, flight, landing), the touch-down found
+knees' bend over the jump's phases (crouch, hold, push, flight, landing; its times at body
+scale 1, run on a clock slowed by a factor per instance), the touch-down found
 from the contacts, the legs posed as the stand's are (kernels/stand.py: ``balanced_pelvis``,
 ``stance_leg``) for the hips that bend makes, the feet in the air sent below the capture point,
 the trunk leaning with the knees; written as Simulation.upload_keys packs keys, for the spline
@@ -81,11 +82,12 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     left and right foot's numbers in x; legs [n, 4] each instance's body scale, thigh and shin
     lengths and the hip joints' distance from the pelvis' sagittal plane (m); p [n, 6] the
     jump's depth, crouch, hold, push, land (its times at body scale 1) and the factor ts its
-    times are stretched by; gains [n, 2] kp and kd (s); t [n] s since the jump began; rows [n] the instances' numbers, whose records ``left`` (both feet have left the
-    ground: 1) and ``down`` (s: the touch-down) are kept from tick to tick and set at t = 0;
-    leads [K] s, the keys' times ahead. Output: keys [n, 12, 2 K], per DOF (hip_flex, hip_abd,
-    knee_flex, ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex and
-    spine_bend) the K key times, then their values (motions/jump.py has the law)."""
+    times are stretched by; gains [n, 2] kp and kd (s); t [n] s since the jump began; rows [n]
+    the instances' numbers, whose records ``left`` (both feet have left the ground: 1) and
+    ``down`` (s: the touch-down) are kept from tick to tick and set at t = 0; leads [K] s, the
+    keys' times ahead. Output: keys [n, 12, 2 K], per DOF (hip_flex, hip_abd, knee_flex,
+    ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex and spine_bend)
+    the K key times, then their values (motions/jump.py has the law)."""
     i = wp.tid()
     R, now = rows[i], t[i]
     if now == 0.0:

@@ -2,7 +2,7 @@
 pelvis sent by the balance law over the feet, both legs posed for it in closed form (legs.py's
 ``leg_ik``) from where the feet are, the spine straight; written as Simulation.upload_keys
 packs keys, for the spline fit on the device. The balance law (``balanced_pelvis``) and the
-legs' pose (``stance_legs``) are the jump's too (kernels/jump.py).
+legs' pose (``stance_leg``) are the jump's too (kernels/jump.py).
 
 Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right.
 """
@@ -69,11 +69,11 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
     for j in range(2):
         b = body[1 + j]
-        a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, legs, i, j, reach * (legs[i, 1] + legs[i, 2]), reach)
+        depth = reach * (legs[i, 1] + legs[i, 2])
+        a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, legs, i, j, depth, reach)
         for c in range(5):
             keys[i, 5 * j + c, 0] = lead
             keys[i, 5 * j + c, 1] = a[c]
     for c in range(10, 12):
         keys[i, c, 0] = lead
         keys[i, c, 1] = 0.0
-

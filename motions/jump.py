@@ -88,7 +88,8 @@ class Jump(ElementaryMovement):
     feedback = True
 
     def __init__(self):
-        self._constants = {}  # per device, bodies and support points: JumpLaws, the body numbers, the feet's columns, LEADS
+        # per device, bodies and support points: JumpLaws, the body numbers, the feet's columns, LEADS
+        self._constants = {}
 
     def duration(self, params):
         return np.asarray(params["crouch"]) + np.asarray(params["hold"]) + np.asarray(params["push"]) + 1.2

@@ -140,11 +140,11 @@ class MovementState:
 
     def on_device(self, name=None, shape=(), dtype=float):
         """With no name: the state [n, nq + nv + nsp + 1] (float32; q's columns, qd's, each
-        support point's 1 where it touches, else 0, and the time), as Simulation.rows_state gathers
-        it, as a Warp array on ``device``. With a name: the values [size, *shape] of ``dtype`` kept under it for every
-        instance, as a Warp array on ``device`` that a feedback kernel reads and writes at its
-        instances' rows (made with zeros; grown, keeping its rows, when more instances come);
-        ``keep`` and ``kept`` read and write it too."""
+        support point's 1 where it touches, else 0, and the time), as Simulation.rows_state
+        gathers it, as a Warp array on ``device``. With a name: the values [size, *shape] of
+        ``dtype`` kept under it for every instance, as a Warp array on ``device`` that a feedback
+        kernel reads and writes at its instances' rows (made with zeros; grown, keeping its rows,
+        when more instances come); ``keep`` and ``kept`` read and write it too."""
         dev = resolve_device(self.device)
         if name is None:
             if self._device is None:
