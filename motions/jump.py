@@ -55,7 +55,7 @@ from warpanim.kernels.jump import JumpLaws, jump_keys_kernel
 from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 
-from .legs import REACH, segments
+from .legs import REACH, leg_table
 from .stand import LEGS, MID_FOOT
 
 LEADS = 0.02 * np.arange(1, 6)  # s: each tick keys the jump this far ahead
@@ -113,7 +113,7 @@ class Jump(ElementaryMovement):
         keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
         wp.launch(jump_keys_kernel, dim=n, device=dev,
                   inputs=[state.on_device(), ch.nq, feet, x, com, body,
-                          f(np.stack([ch.body_scale[var], *segments(ch, var)], 1)),
+                          leg_table(state),
                           f(np.stack([column(k) for k in ("depth", "crouch", "hold", "push", "land")]
                                      + [ch.body_scale[var] ** (0.5 * column("similar"))], 1)),
                           f(np.stack([column("kp"), column("kd")], 1)), f(np.broadcast_to(t, n)), f(state.rows, int),

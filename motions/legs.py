@@ -55,6 +55,24 @@ def segments(ch, var):
     return (-pos[:, names("shin_l") + 1, 2], -pos[:, names("foot_l") + 1, 2], np.abs(pos[:, names("thigh_l") + 1, 1]))
 
 
+_TABLE = ("leg_table",)  # the memo's key for leg_table: keep() takes str names, never a tuple
+
+
+def leg_table(state):
+    """Each instance's body scale, thigh and shin lengths and hip joints' distance from the
+    pelvis' sagittal plane (m) [n, 4] (segments), as a float32 Warp array on the state's
+    device, for the stand's and the jump's kernels: kept in the state's memo while its rows
+    stay the same."""
+    dev = resolve_device(state.device)
+    key, kept = (state.rows.tobytes(), dev), state.memo.get(_TABLE)
+    if kept is None or kept[0] != key:
+        ch = state.character
+        var = np.arange(len(state.rows)) % ch.num_variants
+        table = np.stack([ch.body_scale[var], *segments(ch, var)], 1).astype(np.float32)
+        kept = state.memo[_TABLE] = (key, wp.array(table, dtype=float, device=dev))
+    return kept[1]
+
+
 def centre_of_mass(ch, x, var):
     """Centre of mass [n, 3] m of body poses x [n, nbody, 7] (forward_kinematics) of variants var [n]."""
     mass, ipos = ch.body_mass[var][:, 1:], ch.body_ipos[var][:, 1:]

@@ -42,7 +42,7 @@ from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 
-from .legs import JOINTS, REACH, SIDE_SIGN, centre_of_mass, leg_ik, segments
+from .legs import JOINTS, REACH, SIDE_SIGN, centre_of_mass, leg_ik, leg_table, segments
 
 LEGS = tuple(f"{j}_{s}" for s in "lr" for j in JOINTS)
 MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
@@ -71,8 +71,6 @@ class Stand(ElementaryMovement):
         ch, n = state.character, len(state.rows)
         dev = resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(ch, state.on_device(), device=dev)
-        var = np.arange(n) % ch.num_variants
-        legs_ = np.stack([ch.body_scale[var], *segments(ch, var)], 1).astype(np.float32)
         gains = np.stack([np.broadcast_to(np.asarray(params[k], float), n) for k in ("kp", "kd")], 1)
         key = (dev, tuple(ch.body_names))
         if key not in self._bodies:
@@ -80,7 +78,7 @@ class Stand(ElementaryMovement):
                                          device=dev)
         keys = wp.empty((n, len(self.dofs), 2), dtype=float, device=dev)
         wp.launch(stand_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, x, com, self._bodies[key], wp.array(legs_, dtype=float, device=dev),
+                  inputs=[state.on_device(), ch.nq, x, com, self._bodies[key], leg_table(state),
                           wp.array(gains.astype(np.float32), dtype=float, device=dev), wp.vec3(*MID_FOOT), LEAD, REACH],
                   outputs=[keys])
         return PackedKeys(self.dofs, keys)

@@ -449,52 +449,47 @@ def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
     assert 0.45 < sim.q[0, 2] < 0.56  # the pelvis on the seat
 
 
-def test_jump_leaves_the_ground_lands_and_stands(lib, device):
-    """Humanoids of body scale 0.85 to 1.15 jump at the defaults (the feedback jump, its times
-    made similar to body scale 1), then stand 1 s: each has both feet off the ground for at
-    least 50 ms, its pelvis rises at least 3 cm above standing, and it ends upright with no
-    condition failed. (With the times as given, similar 0, those of scale 1.1 and 1.15 fall.)"""
+def _jump_then_stand(lib, device, movement, scale):
+    """Humanoids of body scale ``scale`` [n], set down at rest, run ``movement`` then 1 s of
+    stand: whether each ended with no condition failed, its time with both feet off the ground
+    (s), how far its pelvis rose above standing (m), and its pelvis' height at the end over its
+    start."""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
-    scale = np.array([0.85, 0.9, 1.0, 1.1, 1.15])
     n = len(scale)
     ch = wa.load_character("humanoid").with_variants(body_scale=scale)
     sim = wa.Simulation(ch, n, device=device)
     sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((n, ch.nv)))
     z0 = sim.q[:, 2].copy()
-    sched = wa.Scheduler(sim, CompoundMovement("jump_stand", [[lib["jump"], lib["stand"]]]),
+    sched = wa.Scheduler(sim, CompoundMovement("then_stand", [[lib[movement], lib["stand"]]]),
                          params={"stand.time": 1.0}, tick=0.01)
     air, top, feet = np.zeros(n), z0.copy(), ch.support_group("feet")
     while sched.running.any():
         sched.run(duration=0.01)
         air += 0.01 * ~sim.support[:, feet].any(1)
         top = np.maximum(top, sim.q[:, 2])
-    assert list(sched.status) == [DONE] * n, [sched.why(i) for i in range(n)]
-    assert np.all(air >= 0.05) and np.all(top - z0 >= 0.03), (air, top - z0)
-    assert np.all(sim.q[:, 2] > 0.95 * z0)
+    done = np.array(sched.status) == DONE
+    assert done.all(), [sched.why(i) for i in range(n)]
+    return air, top - z0, sim.q[:, 2] / z0
+
+
+def test_jump_leaves_the_ground_lands_and_stands(lib, device):
+    """Humanoids of body scale 0.85 to 1.15 jump at the defaults (the feedback jump, its times
+    made similar to body scale 1), then stand 1 s: each has both feet off the ground for at
+    least 50 ms, its pelvis rises at least 3 cm above standing, and it ends upright with no
+    condition failed. (With the times as given, similar 0, those of scale 1.1 and 1.15 fall.)"""
+    air, rise, end = _jump_then_stand(lib, device, "jump", np.array([0.85, 0.9, 1.0, 1.1, 1.15]))
+    assert np.all(air >= 0.05) and np.all(rise >= 0.03), (air, rise)
+    assert np.all(end > 0.95)
 
 
 def test_jump_twice_jumps_twice_and_stands_across_body_scales(lib, device):
     """jump_twice (two jumps, a 0.3 s stand between them), then 1 s of stand, for humanoids of
     body scale 0.85 to 1.15: each ends with no condition failed, upright, after at least 0.1 s
     in all with both feet off the ground (what two flights of 50 ms give)."""
-    from warpanim.dynamics import set_down
-    from warpanim.scheduler import DONE
-    scale = np.array([0.85, 0.95, 1.05, 1.15])
-    n = len(scale)
-    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
-    sim = wa.Simulation(ch, n, device=device)
-    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((n, ch.nv)))
-    z0 = sim.q[:, 2].copy()
-    sched = wa.Scheduler(sim, CompoundMovement("jumps_stand", [[lib["jump_twice"], lib["stand"]]]),
-                         params={"stand.time": 1.0}, tick=0.01)
-    air, feet = np.zeros(n), ch.support_group("feet")
-    while sched.running.any():
-        sched.run(duration=0.01)
-        air += 0.01 * ~sim.support[:, feet].any(1)
-    assert list(sched.status) == [DONE] * n, [sched.why(i) for i in range(n)]
+    air, _, end = _jump_then_stand(lib, device, "jump_twice", np.array([0.85, 0.95, 1.05, 1.15]))
     assert np.all(air >= 0.1), air
-    assert np.all(sim.q[:, 2] > 0.95 * z0)
+    assert np.all(end > 0.95)
 
 
 def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, device):
