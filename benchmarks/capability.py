@@ -30,7 +30,7 @@
   from the rest pose; each then ``stand`` for 3 s: the share upright at the end with no
   condition failed, the share that flew (both feet off the ground for 50 ms or more per
   jump, the pelvis 3 cm or more above its start), and the share that did both. Peer in the
-  same run: the same with the jump's balance off (its kp and kd 0).
+  same run: the same with the jump's balance off (its kp, kd and land_kd 0).
 * compliance: over every step of every instance of the stance, walk, push and jump runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
@@ -233,7 +233,7 @@ AFTER_JUMP_S = 3.0  # s of stand after the jump
 def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
     """Whether each of n humanoids (body scale U(0.85, 1.15) from the seed) is upright, with no
     condition failed, after ``before`` s of stand (0: from the rest pose), the library's jump (or
-    jump_twice; balance False: the jump's kp and kd 0) and AFTER_JUMP_S s of stand; and whether it
+    jump_twice; balance False: the jump's kp, kd and land_kd 0) and AFTER_JUMP_S s of stand; and whether it
     flew (both feet off the ground for 50 ms or more per jump, the pelvis 3 cm or more above its start)."""
     lib = library()
     ch = wa.load_character("humanoid").with_variants(body_scale=np.random.default_rng(seed).uniform(0.85, 1.15, n))
@@ -243,7 +243,7 @@ def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
     after = "stand#2" if before else "stand"
     params = {f"{after}.time": AFTER_JUMP_S} | ({"stand.time": before} if before else {})
     if not balance:
-        params |= {f"{'jump_twice.jumps' if twice else 'jump'}.{k}": 0.0 for k in ("kp", "kd")}
+        params |= {f"{'jump_twice.jumps' if twice else 'jump'}.{k}": 0.0 for k in ("kp", "kd", "land_kd")}
     sched = wa.Scheduler(sim, CompoundMovement("jump_capability", [parts]), params=params, tick=TICK)
     feet, z0 = ch.support_group("feet"), sim.q[:, 2].copy()
     air, top = np.zeros(n), z0.copy()
@@ -349,7 +349,7 @@ def main(argv=None):
                   "(both feet off the ground 50 ms or more per jump, the pelvis 3 cm or more above its start), and both:", "",
                   "| start | controller | upright | flew | flew and upright |", "|---|---|---|---|---|"]
         for label, before, twice in JUMP_STARTS:
-            for name, balance in (("`jump` (balance feedback)", True), ("`jump`, balance off: kp = kd = 0 (peer)", False)):
+            for name, balance in (("`jump` (balance feedback)", True), ("`jump`, balance off: kp = kd = land_kd = 0 (peer)", False)):
                 ok, flew = jump(n, dev, before, twice, balance, comp if balance else None)
                 lines.append(f"| {label} | {name} | {100 * ok.mean():.1f} % | {100 * flew.mean():.1f} % | "
                              f"{100 * (ok & flew).mean():.1f} % |")

@@ -82,10 +82,10 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     left and right foot's numbers in x; legs [n, 4] each instance's body scale, thigh and shin
     lengths and the hip joints' distance from the pelvis' sagittal plane (m); p [n, 6] the
     jump's depth, crouch, hold, push, land (its times at body scale 1) and the factor ts its
-    times are stretched by; gains [n, 2] kp and kd (s); t [n] s since the jump began; rows [n]
-    the instances' numbers, whose records ``left`` (both feet have left the ground: 1) and
-    ``down`` (s: the touch-down) are kept from tick to tick and set at t = 0; leads [K] s, the
-    keys' times ahead. Output: keys [n, 12, 2 K], per DOF (hip_flex, hip_abd, knee_flex,
+    times are stretched by; gains [n, 3] kp, kd and land_kd (s); t [n] s since the jump began;
+    rows [n] the instances' numbers, whose records ``left`` (both feet have left the ground: 1)
+    and ``down`` (s: the touch-down) are kept from tick to tick and set at t = 0; leads [K] s,
+    the keys' times ahead. Output: keys [n, 12, 2 K], per DOF (hip_flex, hip_abd, knee_flex,
     ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex and spine_bend)
     the K key times, then their values (motions/jump.py has the law)."""
     i = wp.tid()
@@ -104,11 +104,13 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     if down[R] == NEVER and ((left[R] == 1 and touching == 1) or (left[R] == 0 and now / ts >= off + 0.1)):
         down[R] = now
     s, l1, l2 = legs[i, 0], legs[i, 1], legs[i, 2]
-    # the balance damps the root's velocity, from the touch-down the CoM's (motions/jump.py)
+    # the balance damps the root's velocity by kd, from the touch-down on the CoM's by land_kd (motions/jump.py)
     v = wp.vec2(state[i, nq], state[i, nq + 1])
+    kd = gains[i, 1]
     if now >= down[R]:
         v = wp.vec2(com[i, 3], com[i, 4])
-    pelvis = balanced_pelvis(x, com, i, body, laws.balance_at * s, v, gains[i, 0], gains[i, 1])
+        kd = gains[i, 2]
+    pelvis = balanced_pelvis(x, com, i, body, laws.balance_at * s, v, gains[i, 0], kd)
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
     fwd, side = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
     # off the ground, or flying at any key: the feet below the capture point, hip width apart

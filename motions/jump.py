@@ -3,14 +3,14 @@
 Crouch, hold, push off, fly, land, stand up. At every tick the legs are posed as in ``stand``
 (stand.py): the pelvis upright and placed so that the whole body's centre of mass goes over the
 feet (stand's law, kp and kd, about a point 1.5 cm ahead of the sole's middle, BALANCE_AT; its
-damping on the root's velocity, and from the touch-down on the CoM's, which the trunk's lean and
-straightening in the landing do not move about), the legs solved in closed form from where the feet
-are, the feet level; only the hips' height above the ankles follows the jump: the leg shortened
-as a knee bent by ``depth`` at the bottom of the crouch, stretched to standing at take-off (the
-extension fastest at take-off: a quarter cosine over ``push`` s), slightly bent in the air, then
-bent by ``land`` and straightened again from the moment the feet touch. From 0.1 s before the
-planned take-off, and whenever both feet are off the ground, the feet are sent where the body
-can stop over them: their middle below the capture point (the CoM plus the root's horizontal
+damping, kd, on the root's velocity, and from the touch-down on, land_kd, on the CoM's, which the
+trunk's lean and straightening in the landing do not move about), the legs solved in closed form
+from where the feet are, the feet level; only the hips' height above the ankles follows the jump:
+the leg shortened as a knee bent by ``depth`` at the bottom of the crouch, stretched to standing at
+take-off (the extension fastest at take-off: a quarter cosine over ``push`` s), slightly bent in
+the air, then bent by ``land`` and straightened again from the moment the feet touch. From 0.1 s
+before the planned take-off, and whenever both feet are off the ground, the feet are sent where the
+body can stop over them: their middle below the capture point (the CoM plus the root's horizontal
 velocity times sqrt(h / g)), hip width apart. The trunk leans forward by half the knees' bend (so
 that the pelvis goes back and the ankles need less dorsiflexion; chosen when their limit was 0.44
 rad, now 0.61). The landing is found from the contacts: a foot that touches after both have left
@@ -25,7 +25,10 @@ gait; the nominal duration is that at scale 1). At the times as given (similar 0
 is weaker for its weight (muscle torque s^3 against gravity's s^4) and pushed as fast: of 256
 humanoids of scale U(0.85, 1.15) jumping from rest 88.3 % land and stand, every fall above
 scale 1.05; made similar, all 256 (CPU); of 1,024 on an H200, 99.8 % against 88.8 %
-(capability.py's jump; RESULTS.md, 2026-12-24).
+(capability.py's jump; RESULTS.md, 2026-12-24). The landing's damping, land_kd (0.15 s), is above
+the push's kd (0.1 s): with kd there too, a body that took off moving back (the second jump of
+``jump_twice``) kept drifting back through its landing, past the heels; with it, 98.8 % of 1,024
+land both jumps of ``jump_twice`` and stand, against 94.1 % (H200; docs/motions.md).
 
 The keys are made in one Warp kernel on the simulation's device (kernels/jump.py, float32: the
 state gathered there, its contacts included, the bodies and the CoM from
@@ -78,7 +81,9 @@ class Jump(ElementaryMovement):
                     "(shorter asks for more muscle speed)"),
               Param("land", "float", (0.2, 1.3), 0.7, "rad", "knee flexion that absorbs the landing"),
               Param("kp", "float", (0.0, 10.0), 0.5, "", "balance: CoM sent to -kp times its offset from the feet"),
-              Param("kd", "float", (0.0, 2.0), 0.1, "s", "and to -kd times its velocity"),
+              Param("kd", "float", (0.0, 2.0), 0.1, "s", "and to -kd times the root's velocity, until the touch-down"),
+              Param("land_kd", "float", (0.0, 2.0), 0.15, "s", "from the touch-down on: to -land_kd times the CoM's "
+                    "velocity"),
               Param("similar", "float", (0.0, 1.0), 1.0, "", "crouch, hold and push (and the landing's times) "
                     "are at body scale 1: a body of scale s takes s^(similar / 2) times as long (1: dynamically "
                     "similar; 0: as given)"))
@@ -116,7 +121,8 @@ class Jump(ElementaryMovement):
                           leg_table(state),
                           f(np.stack([column(k) for k in ("depth", "crouch", "hold", "push", "land")]
                                      + [ch.body_scale[var] ** (0.5 * column("similar"))], 1)),
-                          f(np.stack([column("kp"), column("kd")], 1)), f(np.broadcast_to(t, n)), f(state.rows, int),
+                          f(np.stack([column(k) for k in ("kp", "kd", "land_kd")], 1)),
+                          f(np.broadcast_to(t, n)), f(state.rows, int),
                           state.on_device("left", (), int), state.on_device("down", (), float), leads, laws],
                   outputs=[keys])
         return PackedKeys(self.dofs, keys)

@@ -352,7 +352,8 @@ def _jump_keys(crowd, t, q, qd, feet, left, down, params):
     height = np.minimum(np.sqrt(L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * np.cos(bend)), REACH * (L1 + L2))
     x = forward_kinematics(crowd, q).astype(float)
     v = np.where((t >= down)[:, None], centre_of_mass_velocity(crowd, q, qd)[:, :2], qd[:, :2])
-    pelvis = balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], BALANCE_AT)
+    kd = np.where(t >= down, params["land_kd"], params["kd"])
+    pelvis = balanced_pelvis(crowd, x, v, var, params["kp"], kd, BALANCE_AT)
     com = centre_of_mass(crowd, x, var)
     h = np.maximum(com[:, 2] - x[:, crowd.body_names.index("foot_l"), 2], 0.1)
     capture = com[:, :2] + qd[:, :2] * np.sqrt(h / 9.81)[:, None]
@@ -386,7 +387,7 @@ def test_jumps_keys_kernel_keys_the_jump_as_its_float64_law_does(lib, ch):
     qd = rng.normal(0.0, 0.3, (n, crowd.nv))
     params = {"depth": rng.uniform(0.5, 1.2, n), "crouch": rng.uniform(0.3, 0.6, n), "hold": rng.uniform(0, 0.2, n),
               "push": rng.uniform(0.15, 0.35, n), "land": rng.uniform(0.4, 1.0, n), "kp": rng.uniform(0.2, 1.0, n),
-              "kd": rng.uniform(0.0, 0.3, n), "similar": rng.uniform(0.0, 1.0, n)}
+              "kd": rng.uniform(0.0, 0.3, n), "land_kd": rng.uniform(0.0, 0.5, n), "similar": rng.uniform(0.0, 1.0, n)}
     t = rng.uniform(0.05, 2.0, n)
     feet = np.arange(n) < n // 2
     support = np.zeros((n, len(crowd.support_point_names)), bool)
@@ -486,8 +487,10 @@ def test_jump_leaves_the_ground_lands_and_stands(lib, device):
 def test_jump_twice_jumps_twice_and_stands_across_body_scales(lib, device):
     """jump_twice (two jumps, a 0.3 s stand between them), then 1 s of stand, for humanoids of
     body scale 0.85 to 1.15: each ends with no condition failed, upright, after at least 0.1 s
-    in all with both feet off the ground (what two flights of 50 ms give)."""
-    air, _, end = _jump_then_stand(lib, device, "jump_twice", np.array([0.85, 0.95, 1.05, 1.15]))
+    in all with both feet off the ground (what two flights of 50 ms give). (The body of scale
+    1.099 took off from its second jump moving back, and fell back after that landing while the
+    landing's balance damped the CoM's velocity by kd, 0.1 s, as land_kd 0.1 still does.)"""
+    air, _, end = _jump_then_stand(lib, device, "jump_twice", np.array([0.85, 0.95, 1.05, 1.099, 1.15]))
     assert np.all(air >= 0.1), air
     assert np.all(end > 0.95)
 
