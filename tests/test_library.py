@@ -450,6 +450,21 @@ def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
     assert 0.45 < sim.q[0, 2] < 0.56  # the pelvis on the seat
 
 
+def test_stand_up_that_does_not_get_up_ends_failed_and_says_why(lib, ch, device):
+    """stand_up does not get up from the seat yet (docs/motions.md): after sit_down on the seat of
+    test_sit_down_..., the compound sit_stand_walk ends failed at its stand_up, within 3 x
+    stand_up's time, and its reason names that movement's intermediate condition (fallen back, or
+    not up in time), rather than running on with the body on the seat."""
+    from warpanim.scheduler import FAILED
+    from warpanim.simulation import ContactParams
+    sim = wa.Simulation(ch, 1, device=device, contact=ContactParams(boxes=[((-0.55, 0.0, 0.22), (0.25, 0.3, 0.22))]))
+    sim.step(20)
+    sched = wa.Scheduler(sim, lib["sit_stand_walk"], tick=0.01)
+    sched.run(duration=3 * float(lib["sit_down"].env()["duration"][0] + lib["stand_up"].env()["duration"][0]))
+    why = sched.why(0)
+    assert sched.status[0] == FAILED and "'stand_up': intermediate condition" in why, why
+
+
 def _jump_then_stand(lib, device, movement, scale):
     """Humanoids of body scale ``scale`` [n], set down at rest, run ``movement`` then 1 s of
     stand: whether each ended with no condition failed, its time with both feet off the ground
