@@ -452,9 +452,9 @@ def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
 
 def test_stand_up_that_does_not_get_up_ends_failed_and_says_why(lib, ch, device):
     """stand_up does not get up from the seat yet (docs/motions.md): after sit_down on the seat of
-    test_sit_down_..., the compound sit_stand_walk ends failed at its stand_up, within 3 x
-    stand_up's time, and its reason names that movement's intermediate condition (fallen back, or
-    not up in time), rather than running on with the body on the seat."""
+    test_sit_down_..., the compound sit_stand_walk has ended failed at its stand_up within 3 times
+    sit_down's and stand_up's times, and its reason names stand_up's intermediate condition
+    (fallen back, or not up in time), rather than running on with the body on the seat."""
     from warpanim.scheduler import FAILED
     from warpanim.simulation import ContactParams
     sim = wa.Simulation(ch, 1, device=device, contact=ContactParams(boxes=[((-0.55, 0.0, 0.22), (0.25, 0.3, 0.22))]))
