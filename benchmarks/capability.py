@@ -25,6 +25,10 @@
   and where each push left the body at its end: the capture point's place from the stance
   ankle and the CoM's speed (medians per direction), against the sole and the leg that must
   catch it.
+* stand_walk: N walk variants (as in walk) stand first, 0.3, 1 or 3 s of ``stand`` (its CoM over
+  the middle of the feet, where the walk's plans start with it over the ankles, in the rest
+  pose), then walk 12 steps with walk_steps: the share done and upright. Peer in the same run:
+  the walk keyed from its plan at once (its ``ease`` 0).
 * jump: N humanoids of body scale U(0.85, 1.15), set down on the ground, the library's ``jump``
   at its defaults from the rest pose, after 2 s and after 4 s of ``stand``, and ``jump_twice``
   from the rest pose; each then ``stand`` for 3 s: the share upright at the end with no
@@ -168,6 +172,29 @@ def walk(n, dev, distance, comp=None, keys_only=False):
     return arrived, best, stride / 2 / step / np.sqrt(scale)
 
 
+STAND_WALK_S = (0.3, 1.0, 3.0)  # s of stand before the walk
+
+
+def stand_walk(n, dev, before, ease, comp=None, seed=1):
+    """Whether each of n walk variants (walk_setup's, from the seed) ends upright with no
+    condition failed after ``before`` s of stand, then walk_steps of 12 steps with the walk's
+    ``ease`` (s)."""
+    lib = library()
+    rng = np.random.default_rng(seed)
+    stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
+    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
+    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    params = {"stand.time": before, "walk_steps.steps": 12, "walk_steps.stride": stride, "walk_steps.step": step,
+              "walk_steps.walk.ease": ease}
+    sched = wa.Scheduler(sim, CompoundMovement("stand_walk", [[lib["stand"], lib["walk_steps"]]]), params=params,
+                         tick=TICK)
+    sched.run()
+    if comp is not None:
+        comp.see(sim)
+    return upright(sim) & (np.asarray(sched.status) == DONE)
+
+
 def push_start(scale, step, phase):
     """When each walk is pushed (s after its start) [n]: at gait phase ``phase`` [n] (of PHASES per
     cycle, 0 the start of the left swing) in its third gait cycle (steps 4 and 5), for body scale
@@ -264,7 +291,7 @@ def main(argv=None):
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="push forces, N (for 0.2 s)")
-    p.add_argument("--only", default="stance,walk,push,jump,compliance")
+    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--no-peer", action="store_true", help="leave the walk's peer out (a device call's time)")
@@ -343,6 +370,16 @@ def main(argv=None):
         lines += [f"| {f:g} | " + " | ".join(f"{a:+.2f} / {b:+.2f}, {c:.2f}" for a, b, c in r[2]) + " |" for f, r in runs.items()]
         if TARGET_N in shares:
             plots["push"] = shares[TARGET_N]
+    if "stand_walk" in only:
+        lines += ["", f"Walking after `stand`, {n:,} variants (as above), `stand` for a while, then walk_steps of 12 "
+                  "steps: share done and upright", "", "| controller | " + " | ".join(f"after {b:g} s of stand"
+                                                                                  for b in STAND_WALK_S) + " |",
+                  "|---" * (len(STAND_WALK_S) + 1) + "|"]
+        for name, ease in (("`walk`, its keys eased from the start's pose into the plan (ease 1.5 s)", 1.5),
+                           ("`walk` keyed from its plan at once (ease 0, peer)", 0.0)):
+            ok = [stand_walk(n, dev, b, ease, comp if ease else None) for b in STAND_WALK_S]
+            lines.append(f"| {name} | " + " | ".join(f"{100 * o.mean():.1f} %" for o in ok) + " |")
+            print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if "jump" in only:
         lines += ["", f"Jumps, {n:,} humanoids of body scale U(0.85, 1.15), the library's `jump` at its defaults, then "
                   f"`stand` {AFTER_JUMP_S:g} s: share upright at the end (no condition failed), and share that flew "

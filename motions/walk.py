@@ -19,7 +19,13 @@ steps.
 
 At every tick it keys the legs and the spine to the plan's poses LEADS ahead (past the
 re-interpolation's preview of 80 ms; past its last key the ideal trajectory is at rest), and
-corrects them from the state, in the spirit of SIMBICON:
+corrects them from the state, in the spirit of SIMBICON. The plans start from the rest pose; a
+walk that starts from another (after a ``stand``, which holds the CoM over the middle of the
+feet where the rest pose has it over the ankles) adds its start's offset from the rest pose to
+the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed from the plan at once,
+as before 2026-12-24). From the rest pose the offset is 0 and nothing changes. After 1 s of
+``stand`` 95.3 % of 1,024 variants walk 12 steps, against 6.5 % keyed from the plan at once
+(benchmarks/capability.py --only stand_walk, H200). The corrections:
 
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
@@ -141,7 +147,8 @@ BODIES = ("foot_l", "foot_r", "thigh_l", "thigh_r")  # whose poses the tick read
 WALKER_FIELDS = (("plan", int, ()), ("steps", int, ()), ("goal", float, ()), ("origin", wp.vec2, ()),
                  ("scale", float, ()), ("l1", float, ()), ("l2", float, ()), ("kd", float, ()), ("kf", float, ()),
                  ("recover", float, ()), ("sway", float, ()), ("arms", float, ()), ("clock", float, ()),
-                 ("ticked", float, ()), ("footing", float, ()), ("held", float, (2, len(LEADS), len(JOINTS))))
+                 ("ticked", float, ()), ("footing", float, ()), ("held", float, (2, len(LEADS), len(JOINTS))),
+                 ("ease", float, (len(DOFS),)), ("ease_s", float, ()))
 TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), ("u", float, ()),
                ("lean", float, ()), ("roll", float, ()), ("roll_rate", float, ()), ("land", float, ()),
                ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()), ("place", float, ()),
@@ -261,7 +268,10 @@ class Walk(ElementaryMovement):
               Param("sway", "float", (0.0, 1.0), 0.3, "", "stance hip: gives way to sway times the pelvis' roll "
                     "in single support (0: holds its keyed abduction against the roll)"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
-                    "times half the difference of the hip flexions"))
+                    "times half the difference of the hip flexions"),
+              Param("ease", "float", (0.0, 5.0), 1.5, "s", "the keys go from the pose the walk starts in (after a "
+                    "`stand`, say) to the plan's, which start at the rest pose, over this time (0: keyed from the "
+                    "plan at once)"))
     swing = ("left_foot", "right_foot")
     initial = Support("feet")
     intermediate = Support("body", present=False)
@@ -283,7 +293,8 @@ class Walk(ElementaryMovement):
         keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
         _, leads, cols, held = self._device_constants(dev, state.ch)
         wp.launch(walk_keys_kernel, dim=(n, len(LEADS)), device=dev,
-                  inputs=[self.plans.tables(dev), walkers, tick, rows, leads, cols, held, SWING_PITCH, REACH],
+                  inputs=[self.plans.tables(dev), walkers, tick, rows, _array(np.broadcast_to(t, n), dev), leads, cols,
+                          held, SWING_PITCH, REACH],
                   outputs=[keys])
         state.keep("swing", tick.swing.numpy())  # for lifted, which the scheduler asks next
         return PackedKeys(DOFS + ARM_DOFS, keys)
@@ -298,11 +309,13 @@ class Walk(ElementaryMovement):
         l1, l2, _ = segments(ch, var)
         real = np.stack([heading(state.q[:, 3:7]), com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
                         + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
-                                                                                     "arms")], 1)
+                                                                                     "arms", "ease")], 1)
         dev = resolve_device(state.device)
-        wp.launch(start_walkers_kernel, dim=n, device=dev, inputs=[_array(state.rows, dev, int), _array(plan, dev, int),
-                                                                   _array(steps, dev, int), _array(real, dev),
-                                                                   self._walkers(state)])
+        qcols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
+        wp.launch(start_walkers_kernel, dim=n, device=dev,
+                  inputs=[_array(state.rows, dev, int), _array(plan, dev, int), _array(steps, dev, int),
+                          _array(real, dev), state.on_device(), _array(qcols, dev, int),
+                          _array(ch.rest_pose()[0, qcols], dev), self._walkers(state)])
 
     def _device_constants(self, dev, ch):
         """The walk's constants as kernels/walk.py's WalkLaws for character ch, and LEADS, COLS and

@@ -539,6 +539,27 @@ def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, devic
     assert np.all(np.abs(q[:, 1]) < 0.1) and np.all(np.abs(heading(q[:, 3:7])) < 0.1)
 
 
+def test_a_walk_after_stand_starts_from_the_pose_stand_left(lib, device):
+    """Humanoids of body scale 0.9 to 1.1 stand for 1 s (the CoM over the middle of the feet, not
+    over the ankles as in the rest pose the walk's plans start from), then walk six steps of
+    0.25 m with walk_steps: the walk eases its keys from the pose it starts in into the plan
+    (its parameter `ease`, 1.5 s), and every one finishes with no condition failed, standing, five
+    steps ahead. (Keyed straight from the plan, 5 of 32 such walks stayed up.)"""
+    from warpanim.dynamics import set_down
+    from warpanim.scheduler import DONE
+    ch = wa.load_character("humanoid").with_variants(body_scale=[0.9, 0.97, 1.03, 1.1])
+    sim = wa.Simulation(ch, 4, device=device)
+    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((4, ch.nv)))
+    x0 = sim.q[:, 0].copy()
+    sched = wa.Scheduler(sim, CompoundMovement("stand_then_walk", [[lib["stand"], lib["walk_steps"]]]),
+                         params={"stand.time": 1.0, "walk_steps.steps": 6, "walk_steps.stride": 0.5,
+                                 "walk_steps.step": 0.55}, tick=0.01)
+    sched.run()
+    assert list(sched.status) == [DONE] * 4, [sched.why(i) for i in range(4)]
+    assert np.all(sim.q[:, 2] > 0.97 * ch.rest_pose()[:, 2])
+    assert np.all(np.abs(sim.q[:, 0] - x0 - 5 * 0.25) < 0.15), sim.q[:, 0] - x0
+
+
 @pytest.mark.parametrize("steps", [40, 41])
 def test_a_long_walk_repeats_its_plans_cycle_smoothly_left_right(lib, ch, steps):
     """A walk of more steps than it plans repeats the plan's steady cycle: the swing foot
