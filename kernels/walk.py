@@ -155,9 +155,9 @@ def start_walkers_kernel(rows: wp.array(dtype=int), plan: wp.array(dtype=int), s
                          rest: wp.array(dtype=float), w: Walkers):
     """Launched over the n instances that start walking: their records (rows [n] their numbers),
     from plan [n], steps [n] and real [n, 12] (goal, origin X, Y, scale, l1, l2, kd, kf,
-    recover, sway, arms, ease); the clock, footing and held correction at 0; ease, their pose at the
-    start (state [n, >= nq]: q's columns; qcols [C] those of the plan's DOFs) less the rest
-    pose the plans start from (rest [C], rad)."""
+    recover, sway, arms, ease); the clock, footing and held correction at 0; w.ease, their pose
+    at the start (state [n, >= nq]: q's columns; qcols [C] those of the plan's DOFs) less the
+    rest pose the plans start from (rest [C], rad)."""
     i = wp.tid()
     R = rows[i]
     for c in range(rest.shape[0]):
@@ -273,16 +273,16 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
 
 
 @wp.kernel
-def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dtype=int), t: wp.array(dtype=float),
-                     leads: wp.array(dtype=float), cols: wp.array2d(dtype=int), held_mask: wp.array(dtype=float),
-                     pitch_share: float, reach: float, keys: wp.array3d(dtype=float)):
+def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dtype=int),
+                     t: wp.array(dtype=float), leads: wp.array(dtype=float), cols: wp.array2d(dtype=int),
+                     held_mask: wp.array(dtype=float), pitch_share: float, reach: float,
+                     keys: wp.array3d(dtype=float)):
     """Launched over [n, K] (instance, key) after walk_tick_kernel. Inputs: the plans P, the
     walkers w (their records at rows [n]), tick; t [n] s since their walk started; leads [K] (s
-    ahead of now, each key's time);
-    cols [2, 6] each leg's columns in P.Q of its hip_flex, hip_abd, knee_flex, ankle_flex,
-    ankle_inv (the swing correction's joints, in that order) and hip_rot; held_mask [5] which of
-    those joints keep their correction after the swing; pitch_share, reach (of l1 + l2, the
-    IK's farthest ankle). The start's offset from the rest pose (w.ease) is added to the planned
+    ahead of now, each key's time); cols [2, 6] each leg's columns in P.Q of its hip_flex,
+    hip_abd, knee_flex, ankle_flex, ankle_inv (the swing correction's joints, in that order) and
+    hip_rot; held_mask [5] which of those joints keep their correction after the swing;
+    pitch_share, reach (of l1 + l2, the IK's farthest ankle). The start's offset from the rest pose (w.ease) is added to the planned
     poses and eased out (smoothstep) over w.ease_s. Outputs: keys [n, C + 2, 2 K], per DOF (the C
     planned ones, then the left and right shoulder_flex) the key times leads [K], then the
     values [K]; w.held, the correction each leg keeps (its held joints')."""
@@ -293,7 +293,7 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     r = w.plan[R]
     g = tick.grid[i, k]
     u = wp.clamp((t[i] + leads[k]) / wp.max(w.ease_s[R], 1.0e-6), 0.0, 1.0)
-    share = 1.0 - u * u * (3.0 - 2.0 * u)  # of the start's offset from the plan, still in the key
+    share = 1.0 - u * u * (3.0 - 2.0 * u)  # of the start's offset from the rest pose, still in the key
     for c in range(C):
         keys[i, c, k] = leads[k]
         keys[i, c, K + k] = P.Q[r, g, c] + share * w.ease[R, c]
