@@ -128,17 +128,24 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     return np.array(share)
 
 
+def walk_variants(n, dev, seed=1, outcomes=False):
+    """A simulation of n walk variants set down on the ground at rest, and their (stride, step
+    time, body scale) [n] from the seed."""
+    rng = np.random.default_rng(seed)
+    stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
+    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+    sim = wa.Simulation(ch, n, device=dev, outcomes=outcomes, contact=CONTACT)
+    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    return sim, (stride, step, scale)
+
+
 def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False, tick=TICK):
     """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed),
     set down on the ground, walking ``steps(stride)`` steps: the library's walk_steps (walk, then
     stand), or (keys_only) its key-only gait movements: walk_start, walk_cycle repeated, walk_stop;
     the scheduler ticks every ``tick`` s."""
     lib = library()
-    rng = np.random.default_rng(seed)
-    stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
-    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
-    sim = wa.Simulation(ch, n, device=dev, outcomes=outcomes, contact=CONTACT)
-    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    sim, (stride, step, scale) = walk_variants(n, dev, seed, outcomes)
     if keys_only:
         cycles = int(np.ceil(steps(stride).max() / 2))
         parts = [lib["walk_start"]] + [lib["walk_cycle"]] * cycles + [lib["walk_stop"]]
@@ -176,15 +183,11 @@ STAND_WALK_S = (0.3, 1.0, 3.0)  # s of stand before the walk
 
 
 def stand_walk(n, dev, before, ease, comp=None, seed=1):
-    """Whether each of n walk variants (walk_setup's, from the seed) ends upright with no
+    """Whether each of n walk variants (walk_variants', from the seed) ends upright with no
     condition failed after ``before`` s of stand, then walk_steps of 12 steps with the walk's
     ``ease`` (s)."""
     lib = library()
-    rng = np.random.default_rng(seed)
-    stride, step, scale = rng.uniform(0.4, 0.8, n), rng.uniform(0.45, 0.65, n), rng.uniform(0.85, 1.15, n)
-    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
-    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
-    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    sim, (stride, step, _) = walk_variants(n, dev, seed, comp is not None)
     params = {"stand.time": before, "walk_steps.steps": 12, "walk_steps.stride": stride, "walk_steps.step": step,
               "walk_steps.walk.ease": ease}
     sched = wa.Scheduler(sim, CompoundMovement("stand_walk", [[lib["stand"], lib["walk_steps"]]]), params=params,

@@ -67,9 +67,9 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     pelvis = balanced_pelvis(x, com, i, body, mid_foot * legs[i, 0], wp.vec2(state[i, nq], state[i, nq + 1]),
                              gains[i, 0], gains[i, 1])
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
+    depth = reach * (legs[i, 1] + legs[i, 2])
     for j in range(2):
         b = body[1 + j]
-        depth = reach * (legs[i, 1] + legs[i, 2])
         a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, legs, i, j, depth, reach)
         for c in range(5):
             keys[i, 5 * j + c, 0] = lead

@@ -51,7 +51,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpanim._warp import resolve_device
+from warpanim._warp import device_array, resolve_device
 from warpanim.conditions import All, Elapsed, Support
 from warpanim.dynamics import body_motion_on_device
 from warpanim.kernels.jump import JumpLaws, jump_keys_kernel
@@ -104,8 +104,7 @@ class Jump(ElementaryMovement):
         dev = resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(ch, state.on_device(), device=dev)
         var = np.arange(n) % ch.num_variants
-        f = lambda a, dtype=float: wp.array(np.ascontiguousarray(a, np.int32 if dtype is int else np.float32),  # noqa: E731
-                                            dtype=dtype, device=dev)
+        f = lambda a, dtype=float: device_array(a, dev, dtype)  # noqa: E731
         column = lambda k: np.broadcast_to(np.asarray(params[k], float), n)  # noqa: E731
         key = (dev, tuple(ch.body_names), tuple(ch.support_point_names))
         if key not in self._constants:

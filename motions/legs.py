@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpanim._warp import resolve_device
+from warpanim._warp import device_array, resolve_device
 from warpanim.dynamics import in_turn_on_cuda
 from warpanim.kernels.legs import swing_correction_kernel
 from warpanim.rotations import qrot
@@ -90,8 +90,7 @@ def swing_correction(pelvis, roll, ankle, hip_z, place, l1, l2, swing, ramp, pit
     [n]: 0 left, 1 right, -1 none). l1, l2 [n]: segments (m). On ``device`` (Warp's default
     unless given), float32 (kernels/legs.py)."""
     dev, n, K = resolve_device(device), len(swing), np.shape(ankle)[1]
-    f = lambda a, dtype=float: wp.array(np.ascontiguousarray(a, np.int32 if dtype is int else np.float32),  # noqa: E731
-                                        dtype=dtype, device=dev)
+    f = lambda a, dtype=float: device_array(a, dev, dtype)  # noqa: E731
     out = wp.empty((n, 2, K, len(JOINTS)), dtype=float, device=dev)
     wp.launch(swing_correction_kernel, dim=(n, K), device=dev,
               inputs=[f(np.asarray(pelvis)[:, [1, 2, 3, 0]], wp.quat), f(roll), f(ankle), f(hip_z), f(place), f(l1),

@@ -110,7 +110,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import warp as wp
 
-from warpanim._warp import resolve_device
+from warpanim._warp import device_array, resolve_device
 from warpanim.conditions import Elapsed, Support
 from warpanim.dynamics import body_motion_on_device, centre_of_mass_velocity, forward_kinematics, set_down
 from warpanim.kernels.walk import (WalkLaws, WalkPlans, Walkers, WalkTick, start_walkers_kernel, walk_keys_kernel,
@@ -177,7 +177,7 @@ class GaitPlans:
         key = (str(device), len(self.rows))
         if self._tables is None or self._tables[0] != key:
             P = WalkPlans()
-            f = lambda v, dtype=float: _array(v, device, dtype)  # noqa: E731
+            f = lambda v, dtype=float: device_array(v, device, dtype)  # noqa: E731
             P.Q, P.ankle, P.vy, P.cx = f(self.Q), f(self.ankle), f(self.vy), f(self.cx)
             P.t0, P.T, P.Tss, P.half, P.foot0 = f(self.t0), f(self.T), f(self.Tss), f(self.half), f(self.foot0)
             P.N, P.glen, P.dt = f(self.N, int), f(self.len, int), DT
@@ -195,7 +195,7 @@ class GaitPlans:
         if missing:
             unit = ch.unscaled()  # at scale 1 (as loaded, not variant 0 scaled back)
             q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
-            cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
+            cols = _qpos_columns(ch)
             # beyond 8 threads, or below 32 plans each, the GIL takes what more threads would gain
             # (benchmarks/plan.py)
             workers = min(self.WORKERS or planning_threads(), len(missing))
@@ -289,12 +289,12 @@ class Walk(ElementaryMovement):
         x, com = body_motion_on_device(state.character, state.on_device(), device=dev)
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
             self._start(state, params, com.numpy()[:, :2].astype(float))
-        tick, walkers, rows = self._tick(t, state, x, com)
+        times = device_array(np.broadcast_to(t, n), dev)
+        tick, walkers, rows = self._tick(times, state, x, com)
         keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
         _, leads, cols, held = self._device_constants(dev, state.ch)
         wp.launch(walk_keys_kernel, dim=(n, len(LEADS)), device=dev,
-                  inputs=[self.plans.tables(dev), walkers, tick, rows, _array(np.broadcast_to(t, n), dev), leads, cols,
-                          held, SWING_PITCH, REACH],
+                  inputs=[self.plans.tables(dev), walkers, tick, rows, times, leads, cols, held, SWING_PITCH, REACH],
                   outputs=[keys])
         state.keep("swing", tick.swing.numpy())  # for lifted, which the scheduler asks next
         return PackedKeys(DOFS + ARM_DOFS, keys)
@@ -311,11 +311,11 @@ class Walk(ElementaryMovement):
                         + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
                                                                                      "arms", "ease")], 1)
         dev = resolve_device(state.device)
-        qcols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]
+        qcols = _qpos_columns(ch)
         wp.launch(start_walkers_kernel, dim=n, device=dev,
-                  inputs=[_array(state.rows, dev, int), _array(plan, dev, int), _array(steps, dev, int),
-                          _array(real, dev), state.on_device(), _array(qcols, dev, int),
-                          _array(ch.rest_pose()[0, qcols], dev), self._walkers(state)])
+                  inputs=[device_array(state.rows, dev, int), device_array(plan, dev, int), device_array(steps, dev, int),
+                          device_array(real, dev), state.on_device(), device_array(qcols, dev, int),
+                          device_array(ch.rest_pose()[0, qcols], dev), self._walkers(state)])
 
     def _device_constants(self, dev, ch):
         """The walk's constants as kernels/walk.py's WalkLaws for character ch, and LEADS, COLS and
@@ -327,7 +327,7 @@ class Walk(ElementaryMovement):
             laws.recover_from, laws.cross_max, laws.heading_max = RECOVER_FROM, CROSS_MAX, HEADING_MAX
             laws.swing_ramp, laws.swing_hold = SWING_RAMP, SWING_HOLD
             laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
-            self._constants[key] = (laws, _array(LEADS, dev), _array(COLS, dev, int), _array(HELD, dev))
+            self._constants[key] = (laws, device_array(LEADS, dev), device_array(COLS, dev, int), device_array(HELD, dev))
         return self._constants[key]
 
     def _walkers(self, state):
@@ -338,7 +338,7 @@ class Walk(ElementaryMovement):
         return w
 
     def _tick(self, t, state, x, com):
-        """walk_tick_kernel for state's instances at times t [n] (s since their walk started),
+        """walk_tick_kernel for state's instances at times t [n] (s since their walk started; a Warp array),
         their bodies' poses x [n, nbody, 7] and CoM com [n, 6] (Warp arrays, as
         dynamics.body_motion_on_device gives them): the WalkTick, the walker records and the rows
         (Warp arrays on the state's device); the clock, ticked and footing advanced."""
@@ -349,20 +349,15 @@ class Walk(ElementaryMovement):
         for name, dtype, shape in TICK_FIELDS:
             setattr(tick, name, wp.empty((n,) + tuple(K if d == "K" else d for d in shape), dtype=dtype, device=dev))
         laws, leads, _, _ = self._device_constants(dev, ch)
-        rows = _array(state.rows, dev, int)
+        rows = device_array(state.rows, dev, int)
         wp.launch(walk_tick_kernel, dim=n, device=dev,
-                  inputs=[P, walkers, laws, rows, _array(np.broadcast_to(t, n), dev), state.on_device(), ch.nq, x, com,
-                          leads, tick])
+                  inputs=[P, walkers, laws, rows, t, state.on_device(), ch.nq, x, com, leads, tick])
         return tick, walkers, rows
 
     def lifted(self, t, state, params):
         swing = state.kept("swing")  # as keys found it this tick
         return np.stack([swing == 0, swing == 1], 1)
 
-
-def _array(v, device, dtype=float):
-    """v as a Warp array of float32 (or int32) on ``device``."""
-    return wp.array(np.ascontiguousarray(v, np.int32 if dtype is int else np.float32), dtype=dtype, device=device)
 
 
 def _ankles(ch, q):
@@ -372,3 +367,8 @@ def _ankles(ch, q):
     ankle, hip = (np.stack([x[:, ch.body_names.index(f"{b}_{s}"), :3] for s in "lr"], 1).astype(float)
                   for b in ("foot", "thigh"))
     return np.concatenate([ankle - hip, ankle[..., 2:]], -1)
+
+
+def _qpos_columns(ch):
+    """The qpos columns [len(DOFS)] of the plan's DOFs in character ch."""
+    return [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in DOFS]

@@ -879,7 +879,7 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
                         ("ticked", np.full(n, t_last)), ("footing", kept * P.half[r] / P.T[r])):
         state.keep(name, value)
     f = lambda a: wp.array(a.astype(np.float32), dtype=float, device=state.device)  # noqa: E731
-    walk._tick(np.full(n, t), state, f(x), f(np.concatenate([com, np.zeros((n, 4))], 1)))
+    walk._tick(f(np.full(n, t)), state, f(x), f(np.concatenate([com, np.zeros((n, 4))], 1)))
     got = state.kept("clock")
     # lag from the stance foot, behind + lead: 0.0502, -0.1, 1.0 (clipped), past the last step, 0, -0.5
     # (clipped), 0.05 s

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
 # No start-up banner or per-module compile messages; warnings and errors still print.
@@ -20,3 +21,9 @@ def resolve_device(device=None) -> str:
     except Exception as e:
         names = ", ".join(d.alias for d in wp.get_devices())
         raise ValueError(f"unknown device '{device}' (available: {names})") from e
+
+
+def device_array(v, device, dtype=float):
+    """v as a Warp array on ``device``: float32 elements (wp.float32, or a vector type such as
+    wp.quat over v's last axis), or int32 for dtype int."""
+    return wp.array(np.ascontiguousarray(v, np.int32 if dtype is int else np.float32), dtype=dtype, device=device)
