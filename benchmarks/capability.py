@@ -1,6 +1,7 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
-    python benchmarks/capability.py [--device cuda:0] [--instances 1024] [--only stance,walk,push,jump,compliance]
+    python benchmarks/capability.py [--device cuda:0] [--instances 1024]
+        [--only stance,walk,push,stand_walk,jump,postures,compliance]
         [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--no-peer]  (parts of the runs, as for a device
         call each; on an H200 the stance at one sigma took 141 to 216 s, the walk without its peer 351 s, the
         pushes at four forces 106 to 148 s, the jumps 310 s; on an H100 the walk with its peer 399 s)
@@ -35,7 +36,13 @@
   condition failed, the share that flew (both feet off the ground for 50 ms or more per
   jump, the pelvis 3 cm or more above its start), and the share that did both. Peer in the
   same run: the same with the jump's balance off (its kp, kd and land_kd 0).
-* compliance: over every step of every instance of the stance, walk, push and jump runs (accumulated on
+* postures: N humanoids of body scale U(0.85, 1.15), set down on the ground, ``stand`` 1 s, then
+  ``squat``, ``bow``, ``weight_shift`` (balanced, motions/posture.py) or ``greet`` (its bow one),
+  then ``stand`` 2 s: the share upright at the end with no condition failed, at the defaults and
+  with every parameter but the balance's gains drawn uniformly over its domain (and of those, the draws faster than FAST
+  s). Peer in the same run: their keyed versions (benchmarks/keyed/: the same poses as keys, the
+  legs held where the keys put them) at the defaults.
+* compliance: over every step of every instance of the stance, walk, push, jump and posture runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
   (at most 1: StrainSpd).
@@ -286,6 +293,32 @@ def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
     return upright(sim) & (np.asarray(sched.status) == DONE), (air >= 0.05 * (1 + twice)) & (top - z0 >= 0.03)
 
 
+POSTURES = ("squat", "bow", "weight_shift", "greet")  # balanced (motions/posture.py; greet's bow is one)
+KEYED = pathlib.Path(__file__).with_name("keyed")  # their keyed versions, the peer (greet has none)
+GAINS = ("kp", "kd")  # the balance law's, left at their defaults in the draws
+FAST = 0.6  # s: a posture's time below this is "fast" in the table
+
+
+def posture(n, dev, name, draw, keyed=False, comp=None, seed=3):
+    """Whether each of n humanoids (body scale U(0.85, 1.15) from the seed) is upright with no
+    condition failed after 1 s of stand, the movement ``name`` (keyed: its keyed version in KEYED)
+    and 2 s of stand; its parameters at their defaults, or (draw) each uniform over its domain,
+    and those times [n] (s; None at the defaults)."""
+    lib, rng = library(), np.random.default_rng(seed)
+    ch = wa.load_character("humanoid").with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
+    sim.set_state(set_down(ch, ch.rest_pose(), STANDING_DEPTH), np.zeros((n, ch.nv)))
+    m = wa.load_movement(KEYED / f"{name}.toml") if keyed else lib[name]
+    params = {"stand.time": 1.0, "stand#2.time": 2.0}
+    if draw:
+        params |= {f"{name}.{p.name}": rng.uniform(*p.domain, n) for p in m.params if p.name not in GAINS}
+    sched = wa.Scheduler(sim, CompoundMovement("posture", [[lib["stand"], m, lib["stand"]]]), params=params, tick=TICK)
+    sched.run()
+    if comp is not None:
+        comp.see(sim)
+    return upright(sim) & (np.asarray(sched.status) == DONE), params.get(f"{name}.time")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", default=None)
@@ -294,7 +327,7 @@ def main(argv=None):
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="push forces, N (for 0.2 s)")
-    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,compliance")
+    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,postures,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--no-peer", action="store_true", help="leave the walk's peer out (a device call's time)")
@@ -394,6 +427,25 @@ def main(argv=None):
                 lines.append(f"| {label} | {name} | {100 * ok.mean():.1f} % | {100 * flew.mean():.1f} % | "
                              f"{100 * (ok & flew).mean():.1f} % |")
                 print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    if "postures" in only:
+        lines += ["", f"Postures, {n:,} humanoids of body scale U(0.85, 1.15), `stand` 1 s, the movement, `stand` 2 s: "
+                  "share upright at the end with no condition failed; its parameters at their defaults, or each drawn "
+                  f"uniformly over its domain (and of those draws, the ones with its time under {FAST:g} s)", "",
+                  "| movement | balanced, defaults | balanced, over the domains | of those, time < "
+                  f"{FAST:g} s | keyed (peer), defaults |", "|---|---|---|---|---|"]
+        for name in POSTURES:
+            ok, _ = posture(n, dev, name, False, comp=comp)
+            row = f"| `{name}` | {100 * ok.mean():.1f} % | "
+            if name == "greet":  # a compound: its parts' parameters are its own; no keyed version
+                row += "| | |"
+            else:
+                drawn, time_s = posture(n, dev, name, True, comp=comp)
+                peer, _ = posture(n, dev, name, False, keyed=True)
+                fast = drawn[time_s < FAST]
+                row += (f"{100 * drawn.mean():.1f} % | {100 * fast.mean():.1f} % of {len(fast)} | "
+                        f"{100 * peer.mean():.1f} % |")
+            lines.append(row)
+            print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "
                   f"(up to {comp.steps:,} instance-steps; a failed instance stops): highest "

@@ -110,7 +110,7 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     if now >= down[R]:
         v = wp.vec2(com[i, 3], com[i, 4])
         kd = gains[i, 2]
-    pelvis = balanced_pelvis(x, com, i, body, laws.balance_at * s, v, gains[i, 0], kd)
+    pelvis = balanced_pelvis(x, com, i, body, laws.balance_at * s, 0.0, v, gains[i, 0], kd)
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
     fwd, side = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
     # off the ground, or flying at any key: the feet below the capture point, hip width apart
@@ -131,7 +131,7 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
             foot = wp.vec2(x[i, b, 0], x[i, b, 1])
             if placed:
                 foot = mid + (1.0 - 2.0 * float(j)) * legs[i, 3] * side
-            a = stance_leg(foot, pelvis, h, legs, i, j, depth, laws.reach)
+            a = stance_leg(foot, pelvis, h, 0.0, legs, i, j, depth, laws.reach)
             for c in range(5):
                 keys[i, 5 * j + c, k] = leads[k]
                 keys[i, 5 * j + c, K + k] = a[c]

@@ -24,7 +24,16 @@ def yaw(w: float, x: float, y: float, z: float):
 @wp.func
 def leg_ik(p: wp.vec3, l1: float, l2: float, sign: float, reach: float):
     """The angles [5] that put the ankle at p from the hip (``sign`` +1 for the left leg, -1 for
-    the right); an ankle out of reach is put at ``reach`` times l1 + l2 along the same direction."""
+    the right), the foot level with the pelvis; an ankle out of reach is put at ``reach`` times
+    l1 + l2 along the same direction."""
+    return leg_ik_up(p, wp.vec3(0.0, 0.0, 1.0), l1, l2, sign, reach)
+
+
+@wp.func
+def leg_ik_up(p: wp.vec3, up: wp.vec3, l1: float, l2: float, sign: float, reach: float):
+    """leg_ik with the foot's sole normal to ``up`` (a unit vector in the pelvis' frame; (0, 0, 1):
+    level with the pelvis, as leg_ik; a pelvis pitched forward by a keeps the foot level on the
+    ground with (-sin a, 0, cos a))."""
     norm = wp.max(wp.length(p), 1.0e-9)
     d = wp.clamp(norm, 0.05, reach * (l1 + l2))
     knee = wp.acos(wp.clamp((d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0, 1.0))
@@ -37,10 +46,11 @@ def leg_ik(p: wp.vec3, l1: float, l2: float, sign: float, reach: float):
         flex -= 2.0 * wp.pi
     elif flex < -wp.pi:
         flex += 2.0 * wp.pi
-    # the ankle's two angles that turn the shin's frame back to level (motions/legs.py)
+    # the ankle's two angles that turn the shin's frame to the sole's (motions/legs.py)
     cf, sf, cr, sr = wp.cos(flex), wp.sin(flex), wp.cos(roll), wp.sin(roll)
     ck, sk = wp.cos(knee), wp.sin(knee)
-    t0, t1, t2 = sf, cf * sr, cf * cr  # the pelvis' up in the thigh's frame
+    tz = cf * up[2] - sf * up[0]
+    t0, t1, t2 = cf * up[0] + sf * up[2], cr * up[1] + sr * tz, cr * tz - sr * up[1]  # up in the thigh's frame
     u0, u2 = ck * t0 - sk * t2, sk * t0 + ck * t2  # and in the shin's
     return vec5(flex, sign * roll, knee, -wp.atan2(u0, u2), sign * wp.asin(wp.clamp(t1, -1.0, 1.0)))
 

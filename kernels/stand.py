@@ -9,40 +9,43 @@ Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right
 
 import warp as wp
 
-from .legs import leg_ik, yaw
+from .legs import leg_ik_up, yaw
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 
 @wp.func
 def balanced_pelvis(x: wp.array3d(dtype=float), com: wp.array2d(dtype=float), i: int, body: wp.array(dtype=int),
-                    ref: wp.vec3, v: wp.vec2, kp: float, kd: float):
+                    ref: wp.vec3, toward: float, v: wp.vec2, kp: float, kd: float):
     """Where instance i's pelvis should be (world XY, m): moved so that the CoM goes to -(kp e + kd
     v) from the middle of the feet's points ``ref`` (m in the foot's frame, at the instance's
-    scale), e its offset from there, v a horizontal velocity (m/s). x [n, nbody, 7] the bodies'
-    poses (position, quaternion wxyz), com [n, 6] the CoM and its velocity; body [3] the
-    pelvis', left and right foot's numbers in x."""
-    mid = wp.vec3(0.0, 0.0, 0.0)
+    scale), or ``toward`` of the way from there to the left foot's (-1: the right one's), e its
+    offset from there, v a horizontal velocity (m/s). x [n, nbody, 7] the bodies' poses
+    (position, quaternion wxyz), com [n, 6] the CoM and its velocity; body [3] the pelvis', left
+    and right foot's numbers in x."""
+    at = wp.vec3(0.0, 0.0, 0.0)
     for j in range(2):
         b = body[1 + j]
         r = wp.quat(x[i, b, 4], x[i, b, 5], x[i, b, 6], x[i, b, 3])
-        mid += 0.5 * (wp.vec3(x[i, b, 0], x[i, b, 1], x[i, b, 2]) + wp.quat_rotate(r, ref))
-    e = wp.vec2(com[i, 0] - mid[0], com[i, 1] - mid[1])
+        at += (0.5 + (0.5 - float(j)) * toward) * (wp.vec3(x[i, b, 0], x[i, b, 1], x[i, b, 2]) + wp.quat_rotate(r, ref))
+    e = wp.vec2(com[i, 0] - at[0], com[i, 1] - at[1])
     p = body[0]
     return wp.vec2(x[i, p, 0], x[i, p, 1]) - (kp * e + kd * v) - e
 
 
 @wp.func
-def stance_leg(foot: wp.vec2, pelvis: wp.vec2, h: float, legs: wp.array2d(dtype=float), i: int, j: int,
-               depth: float, reach: float):
-    """Leg j's angles [5] for the pelvis upright at XY ``pelvis`` facing its heading h (rad), the
-    ankle ``depth`` m below the hip at XY ``foot`` (world), the foot level; legs [n, 4] each
-    instance's body scale, thigh and shin lengths and the hip joints' distance from the pelvis'
-    sagittal plane (m)."""
+def stance_leg(foot: wp.vec2, pelvis: wp.vec2, h: float, pitch: float, legs: wp.array2d(dtype=float), i: int,
+               j: int, depth: float, reach: float):
+    """Leg j's angles [5] for the pelvis at XY ``pelvis`` facing its heading h (rad), upright or
+    pitched forward by ``pitch`` (rad, about its hips), the ankle ``depth`` m below the hip at XY
+    ``foot`` (world), the foot level; legs [n, 4] each instance's body scale, thigh and shin
+    lengths and the hip joints' distance from the pelvis' sagittal plane (m)."""
     sign = 1.0 - 2.0 * float(j)
     fwd, left = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
     d = foot - (pelvis + sign * legs[i, 3] * left)
-    return leg_ik(wp.vec3(wp.dot(d, fwd), wp.dot(d, left), -depth), legs[i, 1], legs[i, 2], sign, reach)
+    c, s, ahead = wp.cos(pitch), wp.sin(pitch), wp.dot(d, fwd)
+    return leg_ik_up(wp.vec3(c * ahead + s * depth, wp.dot(d, left), s * ahead - c * depth), wp.vec3(-s, 0.0, c),
+                     legs[i, 1], legs[i, 2], sign, reach)
 
 
 @wp.kernel
@@ -64,13 +67,13 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     from there and v the root's velocity: so the pelvis is sent by the difference, upright,
     facing its heading, the ankles reach (l1 + l2) below the hips, where the feet are."""
     i = wp.tid()
-    pelvis = balanced_pelvis(x, com, i, body, mid_foot * legs[i, 0], wp.vec2(state[i, nq], state[i, nq + 1]),
+    pelvis = balanced_pelvis(x, com, i, body, mid_foot * legs[i, 0], 0.0, wp.vec2(state[i, nq], state[i, nq + 1]),
                              gains[i, 0], gains[i, 1])
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
     depth = reach * (legs[i, 1] + legs[i, 2])
     for j in range(2):
         b = body[1 + j]
-        a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, legs, i, j, depth, reach)
+        a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, 0.0, legs, i, j, depth, reach)
         for c in range(5):
             keys[i, 5 * j + c, 0] = lead
             keys[i, 5 * j + c, 1] = a[c]

@@ -24,11 +24,12 @@ JOINTS = ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv")  # of e
 REACH = 0.999  # of l1 + l2: the farthest an ankle is put from its hip (a straight knee is singular)
 
 
-def leg_ik(X, Y, Z, l1, l2, side):
+def leg_ik(X, Y, Z, l1, l2, side, up=(0.0, 0.0, 1.0)):
     """Joint angles (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv) [n], rad, that put the
-    ankle at (X, Y, Z) [n] m from the hip joint, in the frame of an upright pelvis (X forward,
-    Y left, Z up), with the foot level (its sole parallel to the pelvis' XY plane). An ankle out
-    of reach is put at REACH along the same direction."""
+    ankle at (X, Y, Z) [n] m from the hip joint, in the pelvis' frame (X forward, Y left, Z up),
+    with the foot's sole normal to ``up`` (its three components, each a number or [n], a unit
+    vector in the pelvis' frame; the default: the sole parallel to the pelvis' XY plane, level for
+    an upright pelvis). An ankle out of reach is put at REACH along the same direction."""
     norm = np.maximum(np.sqrt(X * X + Y * Y + Z * Z), 1e-9)
     d = np.clip(norm, 0.05, REACH * (l1 + l2))
     knee = np.arccos(np.clip((d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0))
@@ -37,10 +38,12 @@ def leg_ik(X, Y, Z, l1, l2, side):
     roll = np.arcsin(np.clip(Y / np.abs(vz), -1.0, 1.0))  # abduction, as a rotation about +X
     flex = np.arctan2(Z, X) - np.arctan2(vz * np.cos(roll), vx)
     flex = (flex + np.pi) % (2 * np.pi) - np.pi
-    # the ankle's two angles that turn the shin's frame back to level: u, the pelvis' up in the
-    # shin's frame (R_shin = R_y(-flex) R_x(roll) R_y(knee)), must be R_y(-ankle_flex) R_x(-roll') e_z
+    # the ankle's two angles that turn the shin's frame to the sole's: u, ``up`` in the shin's frame
+    # (R_shin = R_y(-flex) R_x(roll) R_y(knee)), must be R_y(-ankle_flex) R_x(-roll') e_z
     cf, sf, cr, sr, ck, sk = np.cos(flex), np.sin(flex), np.cos(roll), np.sin(roll), np.cos(knee), np.sin(knee)
-    up_thigh = np.stack([sf, cf * sr, cf * cr], -1)  # R_x(roll)^T R_y(-flex)^T e_z
+    tz = cf * up[2] - sf * up[0]
+    up_thigh = np.stack(np.broadcast_arrays(cf * up[0] + sf * up[2], cr * up[1] + sr * tz, cr * tz - sr * up[1]),
+                        -1)  # R_x(roll)^T R_y(-flex)^T up
     u = np.stack([ck * up_thigh[..., 0] - sk * up_thigh[..., 2], up_thigh[..., 1],
                   sk * up_thigh[..., 0] + ck * up_thigh[..., 2]], -1)  # R_y(knee)^T
     sign = SIDE_SIGN[side]

@@ -84,25 +84,26 @@ class Stand(ElementaryMovement):
         return PackedKeys(self.dofs, keys)
 
 
-def balanced_pelvis(ch, x, v, var, kp, kd, ref=MID_FOOT):
+def balanced_pelvis(ch, x, v, var, kp, kd, ref=MID_FOOT, toward=0.0):
     """Where the pelvis should be [n, 2] (world XY, m) for body poses x [n, nbody, 7] and
     velocities v [n, :2] (m/s; stand passes the root's, jump the CoM's once landed): moved so
     that the whole body's CoM goes to -(kp e + kd v) from the middle of the feet's points ref (m
-    in the foot's frame at body scale 1; the middle of the sole unless told), e its offset from
-    there."""
-    scale = ch.body_scale[var]
-    mid = np.mean([x[:, b, :3] + qrot(x[:, b, 3:], ref * scale[:, None])
-                   for b in (ch.body_names.index("foot_l"), ch.body_names.index("foot_r"))], 0)
-    e = centre_of_mass(ch, x, var)[:, :2] - mid[:, :2]
+    in the foot's frame at body scale 1; the middle of the sole unless told), or ``toward`` [n]
+    of the way from there to the left foot's point (-1: the right one's), e its offset from there."""
+    scale, toward = ch.body_scale[var], np.asarray(toward, float)[..., None]
+    left, right = (x[:, b, :3] + qrot(x[:, b, 3:], ref * scale[:, None])
+                   for b in (ch.body_names.index("foot_l"), ch.body_names.index("foot_r")))
+    e = centre_of_mass(ch, x, var)[:, :2] - ((0.5 + 0.5 * toward) * left + (0.5 - 0.5 * toward) * right)[:, :2]
     goal = -(np.asarray(kp)[:, None] * e + np.asarray(kd)[:, None] * v[:, :2])
     return x[:, ch.body_names.index("pelvis"), :2] + goal - e
 
 
-def legs(ch, x, q, var, pelvis, height, ankles=None, where=None):
-    """Leg angles {dof: [n] or [n, K]} (rad) for an upright pelvis at XY pelvis [n, 2] facing its
-    heading, the ankles height [n] (or [n, K], one pose per column) m below the hips and, in XY,
-    where the feet are (or, for the rows ``where`` [n] (bool) is set, at ``ankles`` [n, 2, 2]:
-    world XY of the left and right ankle), the feet level."""
+def legs(ch, x, q, var, pelvis, height, ankles=None, where=None, pitch=0.0):
+    """Leg angles {dof: [n] or [n, K]} (rad) for the pelvis at XY pelvis [n, 2] facing its
+    heading, upright or pitched forward about its hips by ``pitch`` [n] (or [n, K]; rad), the
+    ankles height [n] (or [n, K], one pose per column) m below the hips and, in XY, where the feet
+    are (or, for the rows ``where`` [n] (bool) is set, at ``ankles`` [n, 2, 2]: world XY of the
+    left and right ankle), the feet level."""
     height = np.asarray(height, float)
     col = (slice(None),) + (None,) * (height.ndim - 1)  # [n] -> broadcast against height
     l1, l2, hip_y = segments(ch, var)
@@ -114,6 +115,8 @@ def legs(ch, x, q, var, pelvis, height, ankles=None, where=None):
         if where is not None:
             foot = np.where(np.asarray(where)[:, None], ankles[:, k], foot)
         d = foot - (pelvis + (SIDE_SIGN[s] * hip_y)[:, None] * left)
-        angles = leg_ik((d * fwd).sum(1)[col], (d * left).sum(1)[col], -height, l1[col], l2[col], s)
+        ahead, c, sn = (d * fwd).sum(1)[col], np.cos(pitch), np.sin(pitch)
+        angles = leg_ik(c * ahead + sn * height, (d * left).sum(1)[col], sn * ahead - c * height, l1[col], l2[col], s,
+                        (-sn, 0.0, c))
         out.update({f"{j}_{s}": a for j, a in zip(JOINTS, angles)})
     return out

@@ -222,9 +222,10 @@ def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, dev
 
 
 def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
-    """motions/legs.py's closed-form leg: for targets over the reach, both sides, MuJoCo's
-    mj_kinematics puts the ankle at the target from the hip and the foot level (both to 1e-9);
-    beyond the reach the ankle goes REACH along the same direction."""
+    """motions/legs.py's closed-form leg: for targets over the reach, both sides, the pelvis
+    upright or pitched forward or back (its sole's normal asked as the world's up in the pelvis'
+    frame), MuJoCo's mj_kinematics puts the ankle at the target from the hip and the foot level
+    in the world (both to 1e-9); beyond the reach the ankle goes REACH along the same direction."""
     import mujoco
     from warpanim.motions.legs import JOINTS, REACH, leg_ik, segments
     m = ch.mj_model
@@ -235,8 +236,12 @@ def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
     for side in "lr":
         for k in range(40):
             t = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.15, 0.15), -rng.uniform(0.55, 0.9)])
-            angles = leg_ik(*t[:, None], l1, l2, side)
+            pitch = 0.0 if k < 20 else rng.uniform(-0.3, 0.8)  # rad, forward about the hips
+            c, s = np.cos(pitch), np.sin(pitch)
+            rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # the pelvis' frame in the world's
+            angles = leg_ik(*(rot.T @ t)[:, None], l1, l2, side, rot.T @ [0, 0, 1])
             d.qpos[:] = m.qpos0
+            d.qpos[3:7] = [np.cos(pitch / 2), 0, np.sin(pitch / 2), 0]
             for j, a in zip(JOINTS, angles):
                 d.qpos[adr(f"{j}_{side}")] = a[0]
             mujoco.mj_kinematics(m, d)
@@ -314,6 +319,60 @@ def test_stands_keys_kernel_poses_the_legs_as_the_numpy_balance_law_and_leg_ik_d
         times, values = keys[dof]
         np.testing.assert_allclose(times, LEAD, rtol=1e-6)
         np.testing.assert_allclose(values[:, 0], want.get(dof, np.zeros(n)), rtol=0, atol=2e-5, err_msg=dof)
+
+
+POSTURES = {  # the poses of motions/posture.py's docstring, at the share 1: {dof or law's part: (parameter, factor)}
+    "squat": {"bend": ("depth", 1.0), "pitch": ("depth", 0.3), "spine_flex": ("depth", 0.2),
+              "shoulder_flex_l": ("depth", 0.8), "shoulder_flex_r": ("depth", 0.8)},
+    "bow": {"pitch": ("depth", 0.5), "spine_flex": ("depth", 0.5), "neck_flex": ("depth", 0.4)},
+    "weight_shift": {"toward": ("side", "share")}}
+
+
+@pytest.mark.parametrize("name", POSTURES)
+def test_a_postures_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do(lib, ch, name):
+    """squat's, bow's and weight_shift's keys, made in a Warp kernel (kernels/posture.py,
+    float32), are those of the float64 numpy balance law and leg IK (motions/stand.py:
+    balanced_pelvis with its goal moved toward a foot, legs for a pitched pelvis) for the pose
+    their docs give, a smoothstep of it over ``time``, held, and back, for perturbed, moving
+    humanoids of body scales 0.85 to 1.15 anywhere in the movement, at every key time: within
+    5e-5 rad."""
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_down
+    from warpanim.motions.jump import LEADS
+    from warpanim.motions.legs import REACH, segments
+    from warpanim.motions.stand import balanced_pelvis, legs
+    m, n = lib[name], 16
+    rng = np.random.default_rng(5)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    q = crowd.rest_pose()
+    q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
+    q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]  # turned 0.4 rad, a little tilted
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    q = set_down(crowd, q, 5e-4)
+    qd = rng.normal(0.0, 0.2, (n, crowd.nv))
+    params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
+    params["time"] = np.minimum(params["time"], 2.0)
+    t = rng.uniform(0.0, 1.0, n) * m.duration(params)
+    keys = m.keys(t, MovementState(crowd, q, qd, None, np.zeros(n), device="cpu"), params)
+    var = np.arange(n)
+    x = forward_kinematics(crowd, q).astype(float)
+    l1, l2, _ = segments(crowd, var)
+    v = centre_of_mass_velocity(crowd, q, qd)
+    target = {k: params[a] * (b if isinstance(b, float) else params[b]) for k, (a, b) in POSTURES[name].items()}
+    assert set(target) - {"bend", "pitch", "toward"} <= set(m.dofs)
+    for k, lead in enumerate(LEADS):
+        u = t + lead
+        rise = np.clip(u / params["time"], 0, 1)
+        fall = np.clip((u - params["time"] - params["hold"]) / params["time"], 0, 1)
+        f = np.where(u < params["time"] + params["hold"], rise * rise * (3 - 2 * rise), 1 - fall * fall * (3 - 2 * fall))
+        share = lambda part: f * target.get(part, 0.0)  # noqa: E731
+        pelvis = balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], toward=share("toward"))
+        height = np.minimum(np.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * np.cos(share("bend"))), REACH * (l1 + l2))
+        want = legs(crowd, x, q, var, pelvis, height, pitch=share("pitch"))
+        for dof in m.dofs:
+            times, values = keys[dof]
+            np.testing.assert_allclose(times[:, k], lead, rtol=1e-6)
+            expect = want[dof] if dof in want else share(dof)
+            np.testing.assert_allclose(values[:, k], expect, rtol=0, atol=5e-5, err_msg=f"{dof}, key {k}")
 
 
 def _jump_keys(crowd, t, q, qd, feet, left, down, params):
@@ -435,6 +494,29 @@ def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, de
             sim.step(3000)
         up[name] = int(((sim.q[:, 2] > 0.75) & (sim.status == 0)).sum())
     assert up["stand"] >= 28 and up["keys"] <= 4, up
+
+
+@pytest.mark.parametrize("name", ["squat", "bow", "weight_shift", "greet"])
+def test_balanced_postures_keep_standing_humanoids_up_where_their_keyed_versions_topple(lib, device, name):
+    """4 humanoids of body scale 0.85 to 1.15, set down on the ground, stand 1 s, then the
+    movement at its defaults, then stand 2 s: the balanced posture (motions/posture.py; greet,
+    whose bow is one) ends with all 4 upright and no condition failed; its keyed version (the
+    same pose as keys, benchmarks/keyed/) with none upright."""
+    from warpanim.dynamics import set_down
+    from warpanim.scheduler import DONE
+    runs = {"balanced": lib[name]}
+    if name != "greet":
+        runs["keyed"] = wa.load_movement(pathlib.Path(__file__).parents[1] / "benchmarks" / "keyed" / f"{name}.toml")
+    up = {}
+    for kind, m in runs.items():
+        ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
+        sim = wa.Simulation(ch, 4, device=device)
+        sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((4, ch.nv)))
+        sched = wa.Scheduler(sim, CompoundMovement("posture", [[lib["stand"], m, lib["stand"]]]),
+                             params={"stand.time": 1.0, "stand#2.time": 2.0}, tick=0.01)
+        sched.run()
+        up[kind] = int(((sim.q[:, 2] > 0.75 * ch.body_scale) & (np.asarray(sched.status) == DONE)).sum())
+    assert up == {kind: 4 if kind == "balanced" else 0 for kind in runs}, up
 
 
 def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
