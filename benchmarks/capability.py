@@ -37,10 +37,11 @@
   jump, the pelvis 3 cm or more above its start), and the share that did both. Peer in the
   same run: the same with the jump's balance off (its kp, kd and land_kd 0).
 * postures: N humanoids of body scale U(0.85, 1.15), set down on the ground, ``stand`` 1 s, then
-  ``squat``, ``bow``, ``weight_shift`` (balanced, motions/posture.py) or ``greet`` (its bow one),
+  ``squat``, ``bow``, ``weight_shift`` (balanced, motions/posture.py), ``greet`` (its bow one),
+  ``step_left`` or ``step_right`` (balanced, motions/side_step.py),
   then ``stand`` 2 s: the share upright at the end with no condition failed, at the defaults and
-  with every parameter but the balance's gains drawn uniformly over its domain (and of those, the draws faster than FAST
-  s). Peer in the same run: their keyed versions (benchmarks/keyed/: the same poses as keys, the
+  with every parameter but the balance's gains drawn uniformly over its domain (and of those, the draws with their
+  time in the lowest third of its domain). Peer in the same run: their keyed versions (benchmarks/keyed/: the same poses as keys, the
   legs held where the keys put them) at the defaults.
 * compliance: over every step of every instance of the stance, walk, push, jump and posture runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
@@ -293,17 +294,17 @@ def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
     return upright(sim) & (np.asarray(sched.status) == DONE), (air >= 0.05 * (1 + twice)) & (top - z0 >= 0.03)
 
 
-POSTURES = ("squat", "bow", "weight_shift", "greet")  # balanced (motions/posture.py; greet's bow is one)
+POSTURES = ("squat", "bow", "weight_shift", "greet", "step_left", "step_right")  # balanced (motions/posture.py,
+# motions/side_step.py; greet's bow is one)
 KEYED = pathlib.Path(__file__).with_name("keyed")  # their keyed versions, the peer (greet has none)
 GAINS = ("kp", "kd")  # the balance law's, left at their defaults in the draws
-FAST = 0.6  # s: a posture's time below this is "fast" in the table
 
 
 def posture(n, dev, name, draw, keyed=False, comp=None, seed=3):
     """Whether each of n humanoids (body scale U(0.85, 1.15) from the seed) is upright with no
     condition failed after 1 s of stand, the movement ``name`` (keyed: its keyed version in KEYED)
-    and 2 s of stand; its parameters at their defaults, or (draw) each uniform over its domain,
-    and those times [n] (s; None at the defaults)."""
+    and 2 s of stand; its parameters at their defaults, or (draw) each but GAINS uniform over its
+    domain; and whether its time was in the lowest third of its domain [n] (None at the defaults)."""
     lib, rng = library(), np.random.default_rng(seed)
     ch = wa.load_character("humanoid").with_variants(body_scale=rng.uniform(0.85, 1.15, n))
     sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
@@ -316,7 +317,11 @@ def posture(n, dev, name, draw, keyed=False, comp=None, seed=3):
     sched.run()
     if comp is not None:
         comp.see(sim)
-    return upright(sim) & (np.asarray(sched.status) == DONE), params.get(f"{name}.time")
+    fast = None
+    if draw:
+        lo, hi = m.param_dict["time"].domain
+        fast = params[f"{name}.time"] < lo + (hi - lo) / 3
+    return upright(sim) & (np.asarray(sched.status) == DONE), fast
 
 
 def main(argv=None):
@@ -429,19 +434,20 @@ def main(argv=None):
                 print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if "postures" in only:
         lines += ["", f"Postures, {n:,} humanoids of body scale U(0.85, 1.15), `stand` 1 s, the movement, `stand` 2 s: "
-                  "share upright at the end with no condition failed; its parameters at their defaults, or each drawn "
-                  f"uniformly over its domain (and of those draws, the ones with its time under {FAST:g} s)", "",
-                  "| movement | balanced, defaults | balanced, over the domains | of those, time < "
-                  f"{FAST:g} s | keyed (peer), defaults |", "|---|---|---|---|---|"]
+                  "share upright at the end with no condition failed; its parameters at their defaults, or each but the "
+                  "balance's gains drawn uniformly over its domain (and of those draws, the ones with its time in the "
+                  "lowest third of its domain)", "",
+                  "| movement | balanced, defaults | balanced, over the domains | of those, the fastest third | "
+                  "keyed (peer), defaults |", "|---|---|---|---|---|"]
         for name in POSTURES:
             ok, _ = posture(n, dev, name, False, comp=comp)
             row = f"| `{name}` | {100 * ok.mean():.1f} % | "
             if name == "greet":  # a compound: its parts' parameters are its own; no keyed version
                 row += "| | |"
             else:
-                drawn, time_s = posture(n, dev, name, True, comp=comp)
+                drawn, fast = posture(n, dev, name, True, comp=comp)
                 peer, _ = posture(n, dev, name, False, keyed=True)
-                fast = drawn[time_s < FAST]
+                fast = drawn[fast]
                 row += (f"{100 * drawn.mean():.1f} % | {100 * fast.mean():.1f} % of {len(fast)} | "
                         f"{100 * peer.mean():.1f} % |")
             lines.append(row)

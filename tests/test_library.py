@@ -375,6 +375,82 @@ def test_a_postures_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do
             np.testing.assert_allclose(values[:, k], expect, rtol=0, atol=5e-5, err_msg=f"{dof}, key {k}")
 
 
+@pytest.mark.parametrize("name", ["step_left", "step_right"])
+def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do(lib, ch, name):
+    """step_left's and step_right's keys, made in a Warp kernel (kernels/side_step.py, float32),
+    are those of the float64 numpy balance law and leg IK (motions/stand.py) for the five parts
+    of motions/side_step.py's docstring, for perturbed, moving humanoids of body scales 0.85 to
+    1.15 anywhere in the step, at every key time, the swing feet going from where the feet were
+    when the step began (kept from its first tick): within 5e-5 rad; the foot that swings is
+    the one lifted."""
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_down
+    from warpanim.motions.jump import LEADS
+    from warpanim.motions.legs import REACH, segments
+    from warpanim.motions.side_step import PHASES
+    from warpanim.motions.stand import balanced_pelvis, legs
+    from warpanim.rotations import heading
+    m, n, side = lib[name], 16, 1.0 if name == "step_left" else -1.0
+    rng = np.random.default_rng(6)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+
+    def moving():
+        q = crowd.rest_pose()
+        q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
+        q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]  # turned 0.4 rad, a little tilted
+        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+        q[:, :2] += rng.normal(0.0, 0.05, (n, 2))
+        return set_down(crowd, q, 5e-4), rng.normal(0.0, 0.2, (n, crowd.nv))
+
+    params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
+    q0, qd0 = moving()
+    sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
+    memo = sim_state(np.zeros(n), q0, qd0)
+    m.keys(np.zeros(n), memo, params)  # the first tick: the feet's places kept
+    q, qd = moving()
+    t = rng.uniform(0.0, 1.0, n) * params["time"]
+    state = sim_state(t, q, qd)
+    state.memo = memo.memo
+    keys = m.keys(t, state, params)
+    var = np.arange(n)
+    x0, x = forward_kinematics(crowd, q0).astype(float), forward_kinematics(crowd, q).astype(float)
+    start = np.stack([x0[:, crowd.body_names.index(f"foot_{s}"), :2] for s in "lr"], 1)
+    l1, l2, hip_y = segments(crowd, var)
+    v = centre_of_mass_velocity(crowd, q, qd)
+    yaw = heading(q[:, 3:7])
+    left = np.stack([-np.sin(yaw), np.cos(yaw)], 1)
+    T, width, share = params["time"], params["width"], params["share"]
+    ramp = lambda u, a, b: np.clip((u - a) / (b - a), 0, 1) ** 2 * (3 - 2 * np.clip((u - a) / (b - a), 0, 1))  # noqa: E731
+    a, b, c, d = (f * T for f in PHASES)
+    depth = REACH * (l1 + l2)
+    far = (2 * hip_y + width) * (1 + share) / 2 - hip_y
+    low = depth - np.sqrt(np.maximum(depth ** 2 - far ** 2, 0))
+    swings = [(a, b), (c, d)] if side > 0 else [(c, d), (a, b)]  # the left foot's, the right's
+    for k, lead in enumerate(LEADS):
+        u = t + lead
+        drop = low * (ramp(u, 0, a) - ramp(u, d, T))
+        toward = side * share * (2 * ramp(u, b, c) - ramp(u, 0, a) - ramp(u, d, T))
+        pelvis = balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], toward=toward)
+        for j, s in enumerate("lr"):
+            u0, u1 = swings[j]
+            swinging = (u > u0) & (u < u1)
+            target = start[:, j] + (ramp(u, u0, u1) * side * width)[:, None] * left
+            lifted = params["lift"] * crowd.body_scale * np.sin(np.pi * np.clip((u - u0) / (u1 - u0), 0, 1))
+            ankles = np.stack([target, target], 1)
+            want = legs(crowd, x, q, var, pelvis, depth - drop - np.where(swinging, lifted, 0.0), ankles, swinging)
+            for joint in ("hip_flex", "hip_abd", "knee_flex", "ankle_flex", "ankle_inv"):
+                times, values = keys[f"{joint}_{s}"]
+                np.testing.assert_allclose(times[:, k], lead, rtol=1e-6)
+                np.testing.assert_allclose(values[:, k], want[f"{joint}_{s}"], rtol=0, atol=5e-5,
+                                           err_msg=f"{joint}_{s}, key {k}")
+    for dof in ("spine_flex", "spine_bend"):
+        np.testing.assert_array_equal(keys[dof][1], 0.0)
+    u = t / T
+    lead_swings, trail_swings = (u > PHASES[0]) & (u < PHASES[1]), (u > PHASES[2]) & (u < PHASES[3])
+    assert lead_swings.any() and trail_swings.any()  # both swings are among the instances
+    np.testing.assert_array_equal(m.lifted(t, state, params), np.stack(
+        [lead_swings, trail_swings] if side > 0 else [trail_swings, lead_swings], 1))
+
+
 def _jump_keys(crowd, t, q, qd, feet, left, down, params):
     """The jump's keys {dof: values [n, K]} and its records (left, down) after the tick, in
     float64 numpy: the law of motions/jump.py as it ran on the host before its kernel."""
@@ -496,12 +572,13 @@ def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, de
     assert up["stand"] >= 28 and up["keys"] <= 4, up
 
 
-@pytest.mark.parametrize("name", ["squat", "bow", "weight_shift", "greet"])
-def test_balanced_postures_keep_standing_humanoids_up_where_their_keyed_versions_topple(lib, device, name):
+@pytest.mark.parametrize("name", ["squat", "bow", "weight_shift", "greet", "step_left", "step_right"])
+def test_balanced_postures_and_steps_keep_standing_humanoids_up_where_their_keyed_versions_topple(lib, device, name):
     """4 humanoids of body scale 0.85 to 1.15, set down on the ground, stand 1 s, then the
-    movement at its defaults, then stand 2 s: the balanced posture (motions/posture.py; greet,
-    whose bow is one) ends with all 4 upright and no condition failed; its keyed version (the
-    same pose as keys, benchmarks/keyed/) with none upright."""
+    movement at its defaults, then stand 2 s: the balanced posture or side step
+    (motions/posture.py, motions/side_step.py; greet, whose bow is one) ends with all 4 upright
+    and no condition failed; its keyed version (benchmarks/keyed/: the same pose, or hip and
+    knee angles for the step, as keys) with none upright."""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     runs = {"balanced": lib[name]}
