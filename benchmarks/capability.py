@@ -2,9 +2,10 @@
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024]
         [--only stance,walk,push,stand_walk,jump,postures,compliance]
-        [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--no-peer]  (parts of the runs, as for a device
-        call each; on an H200 the stance at one sigma took 141 to 216 s, the walk without its peer 351 s, the
-        pushes at four forces 106 to 148 s, the jumps 310 s; on an H100 the walk with its peer 399 s)
+        [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--postures squat,bow,...] [--no-peer]
+        (parts of the runs, as for a device call each; on an H200 the stance at one sigma took 141 to 216 s,
+        the walk without its peer 351 s, the pushes at four forces 106 to 148 s, the jumps 310 s, the postures
+        211 s and the side steps 54 s; on an H100 the walk with its peer 399 s)
         [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of
@@ -38,11 +39,11 @@
   same run: the same with the jump's balance off (its kp, kd and land_kd 0).
 * postures: N humanoids of body scale U(0.85, 1.15), set down on the ground, ``stand`` 1 s, then
   ``squat``, ``bow``, ``weight_shift`` (balanced, motions/posture.py), ``greet`` (its bow one),
-  ``step_left`` or ``step_right`` (balanced, motions/side_step.py),
-  then ``stand`` 2 s: the share upright at the end with no condition failed, at the defaults and
-  with every parameter but the balance's gains drawn uniformly over its domain (and of those, the draws with their
-  time in the lowest third of its domain). Peer in the same run: their keyed versions (benchmarks/keyed/: the same poses as keys, the
-  legs held where the keys put them) at the defaults.
+  ``step_left`` or ``step_right`` (balanced, motions/side_step.py), then ``stand`` 2 s: the share
+  upright at the end with no condition failed, at the defaults and with every parameter but the
+  balance's gains drawn uniformly over its domain (and of those, the draws with their time in the
+  lowest third of its domain). Peer in the same run: their keyed versions (benchmarks/keyed/: the
+  same poses as keys, the legs held where the keys put them) at the defaults.
 * compliance: over every step of every instance of the stance, walk, push, jump and posture runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
@@ -335,6 +336,7 @@ def main(argv=None):
     p.add_argument("--only", default="stance,walk,push,stand_walk,jump,postures,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
+    p.add_argument("--postures", default=",".join(POSTURES), help="the postures section's movements")
     p.add_argument("--no-peer", action="store_true", help="leave the walk's peer out (a device call's time)")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
@@ -439,7 +441,7 @@ def main(argv=None):
                   "lowest third of its domain)", "",
                   "| movement | balanced, defaults | balanced, over the domains | of those, the fastest third | "
                   "keyed (peer), defaults |", "|---|---|---|---|---|"]
-        for name in POSTURES:
+        for name in args.postures.split(","):
             ok, _ = posture(n, dev, name, False, comp=comp)
             row = f"| `{name}` | {100 * ok.mean():.1f} % | "
             if name == "greet":  # a compound: its parts' parameters are its own; no keyed version

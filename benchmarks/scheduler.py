@@ -1,7 +1,7 @@
 """What the scheduler costs: host time of a crowd changing movement, or walking with feedback.
 
     python benchmarks/scheduler.py [--device cuda:0] [--sizes 1024,8192] [--ticks 0.005,0.01,0.02]
-        [--movement arms|walk|stand|jump]
+        [--movement arms|walk|stand|jump|squat|step_left]
 
 * arms (the default): the built-in humanoid raises and lowers its arms in turn, 8 movements in
   sequence, each lasting 0.4-0.6 s (a different duration per instance, so that transitions
@@ -14,6 +14,9 @@
 * jump: capability.py's jumping crowd (body scale U(0.85, 1.15), its seed, set down on the
   ground at rest), the library's ``jump`` at its defaults (about 2 s), then ``stand``: both
   recompute their keys from the state at every tick.
+* squat, step_left: the jumping crowd's start, the library's ``squat`` (2.5 s) or ``step_left``
+  (2.8 s) at its defaults, then ``stand`` (motions/posture.py, motions/side_step.py: keys from
+  the state at every tick, in one kernel each).
 Measured: the wall time of ``Scheduler.run`` for 4 s of simulated time, and the wall time of
 the simulation's steps within it (synchronised after each chunk); the host's share is the
 rest over the scheduler's wall time. There is no peer: neither MuJoCo nor MuJoCo Warp schedules
@@ -41,6 +44,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
 
 DURATION = 4.0
+FEEDBACK_THEN_STAND = ("jump", "squat", "step_left")  # the library's, then stand
 
 
 class Arms(wa.ElementaryMovement):
@@ -68,7 +72,8 @@ def plan():
 
 
 def setup(ch, n, dev, tick, movement):
-    """A simulation of n instances and its scheduler running ``movement`` (arms, walk, stand or jump)."""
+    """A simulation of n instances and its scheduler running ``movement`` (arms, walk, stand, or one of
+    FEEDBACK_THEN_STAND)."""
     import capability
     if movement == "walk":
         return capability.walk_setup(n, dev, lambda stride: np.full(len(stride), 12), tick=tick)[:2]
@@ -76,13 +81,13 @@ def setup(ch, n, dev, tick, movement):
         sim = wa.Simulation(ch, n, device=dev, contact=capability.CONTACT)
         sim.set_state(capability.perturbed(ch, n, 0.02), np.zeros((n, ch.nv)))
         return sim, wa.Scheduler(sim, capability.library()["stand"], params={"time": 60.0}, tick=tick)
-    if movement == "jump":
+    if movement in FEEDBACK_THEN_STAND:
         lib = capability.library()
         ch = ch.with_variants(body_scale=np.random.default_rng(2).uniform(0.85, 1.15, n))
         sim = wa.Simulation(ch, n, device=dev, contact=capability.CONTACT)
         sim.set_state(capability.set_down(ch, ch.rest_pose(), capability.STANDING_DEPTH), np.zeros((n, ch.nv)))
-        jump = wa.CompoundMovement("jump_stand", [[lib["jump"], lib["stand"]]])
-        return sim, wa.Scheduler(sim, jump, params={"stand.time": 60.0}, tick=tick)
+        then = wa.CompoundMovement(f"{movement}_stand", [[lib[movement], lib["stand"]]])
+        return sim, wa.Scheduler(sim, then, params={"stand.time": 60.0}, tick=tick)
     times = np.random.default_rng(0).uniform(0.4, 0.6, n)
     sim = wa.Simulation(ch, n, dt=1e-3, device=dev)
     return sim, wa.Scheduler(sim, plan(), params={"time": times}, tick=tick)
@@ -119,7 +124,7 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--sizes", default=None)
     p.add_argument("--ticks", default="0.005,0.01,0.02", help="scheduler tick intervals, s")
-    p.add_argument("--movement", choices=("arms", "walk", "stand", "jump"), default="arms")
+    p.add_argument("--movement", choices=("arms", "walk", "stand") + FEEDBACK_THEN_STAND, default="arms")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
     dev = resolve_device(args.device)
@@ -140,9 +145,9 @@ def main(argv=None):
                     "stride, step time and body scale per instance)",
             "stand": "capability.py's stance crowd (library stand, keys recomputed from the state at every tick; "
                      "joints perturbed by N(0, 0.02) rad)",
-            "jump": "capability.py's jumping crowd (library jump, then stand, keys recomputed from the state at "
-                    "every tick; body scale per instance)",
-            "arms": "8 arm movements in sequence of 0.4-0.6 s each"}[args.movement]
+            "arms": "8 arm movements in sequence of 0.4-0.6 s each"}.get(args.movement) or (
+        f"capability.py's jumping crowd (library {args.movement}, then stand, keys recomputed from the state at every "
+        "tick; body scale per instance)")
     report("scheduler", name, "scheduler.py", argv,
            f"Built-in humanoid, {what}, {DURATION:g} s simulated at "
            "dt = 1 ms; host share = (scheduler wall - wall of the steps within it) / scheduler wall. No peer (MuJoCo and "

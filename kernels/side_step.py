@@ -16,16 +16,6 @@ from .stand import balanced_pelvis, stance_leg
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
 
-@wp.struct
-class SideStepPhases:
-    """When each part of a sideways step ends, as shares of its time (motions/side_step.py)."""
-
-    onto_trailing: float  # the CoM's goal over the trailing foot
-    leading_out: float  # the leading foot stepped out
-    onto_leading: float  # the goal over the leading foot
-    trailing_in: float  # the trailing foot brought after it (then the goal back between them, to the end)
-
-
 @wp.func
 def ramp(u: float, a: float, b: float):
     """A smoothstep from 0 at u = a to 1 at u = b."""
@@ -42,22 +32,22 @@ def lift(u: float, a: float, b: float):
 def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dtype=float),
                           com: wp.array2d(dtype=float), body: wp.array(dtype=int), legs: wp.array2d(dtype=float),
                           p: wp.array2d(dtype=float), t: wp.array(dtype=float), rows: wp.array(dtype=int),
-                          start: wp.array3d(dtype=float), leads: wp.array(dtype=float), phases: SideStepPhases,
+                          start: wp.array3d(dtype=float), leads: wp.array(dtype=float),
                           mid_foot: wp.vec3, reach: float, keys: wp.array3d(dtype=float)):
-    """Launched over n instances. Inputs: state [n, >= nq + nv] their q, then qd; x [n, nbody, 7]
-    the bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM and its velocity,
-    as wa.dynamics.body_motion_on_device gives them; body [3] the pelvis', left and right foot's
-    numbers in x; legs [n, 4] each instance's body scale, thigh and shin lengths and the hip
-    joints' distance from the pelvis' sagittal plane (m); p [n, 7] per instance the side (+1:
-    to the left, the left foot leading; -1: to the right), the width (m), the time (s), how far
-    the CoM's goal goes onto each foot (the share of the way from between the feet to its
-    middle), the swing's height (m at body scale 1), kp and kd (s); t [n] s since the step began; rows [n] the
-    instances' numbers, whose record ``start`` [size, 2, 2] (the left and right ankle's world XY
-    when the step began) is set at t = 0; leads [K] s, the keys' times ahead; phases when its
-    parts end; mid_foot the middle of the sole in the foot's frame at scale 1 (m); reach (of l1 +
-    l2) the stance legs' ankles below their hips. Output: keys [n, 12, 2 K], per DOF (hip_flex,
-    hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then the right's, then
-    spine_flex, spine_bend) the K key times, then their values.
+    """Launched over n instances. Inputs: state [n, >= nq + nv] their q, then qd; x [n, nbody, 7] the
+    bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM and its velocity, as
+    wa.dynamics.body_motion_on_device gives them; body [3] the pelvis', left and right foot's
+    numbers in x; legs [n, 4] each instance's body scale, thigh and shin lengths and the hip joints'
+    distance from the pelvis' sagittal plane (m); p [n, 11] per instance the side (+1: to the left,
+    the left foot leading; -1: to the right), the width (m), the time (s), how far the CoM's goal
+    goes onto each foot (the share of the way from between the feet to its middle), the swing's
+    height (m at body scale 1), kp and kd (s), and when its parts 1 to 4 end (s;
+    motions/side_step.py); t [n] s since the step began; rows [n] the instances' numbers, whose
+    record ``start`` [size, 2, 2] (the left and right ankle's world XY when the step began) is set
+    at t = 0; leads [K] s, the keys' times ahead; mid_foot the middle of the sole in the foot's
+    frame at scale 1 (m); reach (of l1 + l2) the stance legs' ankles below their hips. Output: keys
+    [n, 12, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then
+    the right's, then spine_flex, spine_bend) the K key times, then their values.
 
     At each key time the CoM should move to -(kp e + kd v) from its goal, e its horizontal
     offset from there and v its velocity; the pelvis is sent by the difference, upright, facing
@@ -79,7 +69,7 @@ def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d
     lead = int(0)
     if side < 0.0:
         lead = 1
-    a, b, c, d = phases.onto_trailing * T, phases.leading_out * T, phases.onto_leading * T, phases.trailing_in * T
+    a, b, c, d = float(p[i, 7]), float(p[i, 8]), float(p[i, 9]), float(p[i, 10])  # s: when parts 1 to 4 end
     depth = reach * (l1 + l2)
     # the hips lowered through the step so that the leg farthest from its foot reaches it (the
     # pelvis share of the way from between the feet to the near one, the feet width + hip width apart)

@@ -58,7 +58,7 @@ from warpanim.kernels.jump import JumpLaws, jump_keys_kernel
 from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 
-from .legs import REACH, leg_table
+from .legs import REACH, leg_table, pelvis_and_feet
 from .stand import LEGS, MID_FOOT
 
 LEADS = 0.02 * np.arange(1, 6)  # s: each tick keys the jump this far ahead
@@ -111,12 +111,11 @@ class Jump(ElementaryMovement):
             laws = JumpLaws()
             laws.lean, laws.air, laws.absorb, laws.recover, laws.reach = LEAN, AIR, ABSORB, RECOVER, REACH
             laws.balance_at, laws.mid_foot = wp.vec3(*BALANCE_AT), wp.vec3(*MID_FOOT)
-            body = f([ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")], int)
-            self._constants[key] = (laws, body, f(ch.nq + ch.nv + ch.support_group("feet"), int), f(LEADS))
-        laws, body, feet, leads = self._constants[key]
+            self._constants[key] = (laws, f(ch.nq + ch.nv + ch.support_group("feet"), int), f(LEADS))
+        laws, feet, leads = self._constants[key]
         keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
         wp.launch(jump_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, feet, x, com, body,
+                  inputs=[state.on_device(), ch.nq, feet, x, com, pelvis_and_feet(ch, dev),
                           leg_table(state),
                           f(np.stack([column(k) for k in ("depth", "crouch", "hold", "push", "land")]
                                      + [ch.body_scale[var] ** (0.5 * column("similar"))], 1)),

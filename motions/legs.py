@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpanim._warp import device_array, resolve_device
+from warpanim._warp import constant_array, device_array, resolve_device
 from warpanim.dynamics import in_turn_on_cuda
 from warpanim.kernels.legs import swing_correction_kernel
 from warpanim.rotations import qrot
@@ -56,6 +56,17 @@ def segments(ch, var):
     names = ch.body_names.index
     pos = np.asarray(ch.body_pos)[var]  # [n, nbody + 1, 3], world body first
     return (-pos[:, names("shin_l") + 1, 2], -pos[:, names("foot_l") + 1, 2], np.abs(pos[:, names("thigh_l") + 1, 1]))
+
+
+def pelvis_and_feet(ch, device):
+    """The pelvis', left and right foot's body numbers [3] (int32, on ``device``): the ``body``
+    input of the stand's, the jump's, the postures' and the side steps' kernels."""
+    return constant_array(tuple(ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")), device, int)
+
+
+def columns(values, n):
+    """[n, len(values)] float64: each of ``values`` (a number or [n]) as a column."""
+    return np.stack([np.broadcast_to(np.asarray(v, float), n) for v in values], 1)
 
 
 _TABLE = ("leg_table",)  # the memo's key for leg_table: keep() takes str names, never a tuple

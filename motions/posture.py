@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpanim._warp import device_array, resolve_device
+from warpanim._warp import constant_array, device_array, resolve_device
 from warpanim.conditions import All, Elapsed, Support
 from warpanim.dynamics import body_motion_on_device
 from warpanim.kernels.posture import posture_keys_kernel
@@ -41,7 +41,7 @@ from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 
 from .jump import LEADS
-from .legs import REACH, leg_table
+from .legs import REACH, columns, leg_table, pelvis_and_feet
 from .stand import LEGS, MID_FOOT
 
 
@@ -73,7 +73,6 @@ class Posture(ElementaryMovement):
 
     def __init__(self):
         self.dofs = LEGS + ("spine_flex", "spine_bend") + tuple(self.extra)
-        self._constants = {}  # per device and body names: the body numbers, LEADS, the extra DOFs' columns
 
     def duration(self, params):
         return 2 * np.asarray(params["time"]) + np.asarray(params["hold"])
@@ -85,20 +84,16 @@ class Posture(ElementaryMovement):
         ch, n = state.character, len(state.rows)
         dev = resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(ch, state.on_device(), device=dev)
-        key = (dev, tuple(ch.body_names))
-        if key not in self._constants:
-            self._constants[key] = (device_array([ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")],
-                                                 dev, int), device_array(LEADS, dev),
-                                    device_array([EXTRA[c] for c in self.extra.values()], dev, int))
-        body, leads, extra = self._constants[key]
         pose = self.target(params)
-        columns = [params[k] for k in ("time", "hold", "kp", "kd")] + [
-            pose.get(k, 0.0) for k in ("bend", "pitch", "spine", "toward", "neck", "arms")]
-        p = np.stack([np.broadcast_to(np.asarray(c, float), n) for c in columns], 1)
+        p = columns([params[k] for k in ("time", "hold", "kp", "kd")]
+                    + [pose.get(k, 0.0) for k in ("bend", "pitch", "spine", "toward", "neck", "arms")], n)
         keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
         wp.launch(posture_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, x, com, body, leg_table(state), device_array(p, dev),
-                          device_array(np.broadcast_to(t, n), dev), leads, extra, wp.vec3(*MID_FOOT), REACH],
+                  inputs=[state.on_device(), ch.nq, x, com, pelvis_and_feet(ch, dev), leg_table(state),
+                          device_array(p, dev), device_array(np.broadcast_to(t, n), dev),
+                          constant_array(tuple(LEADS), dev),
+                          constant_array(tuple(EXTRA[c] for c in self.extra.values()), dev, int),
+                          wp.vec3(*MID_FOOT), REACH],
                   outputs=[keys])
         return PackedKeys(self.dofs, keys)
 

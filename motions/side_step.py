@@ -3,16 +3,18 @@
 A step of ``width`` m to one side in ``time`` s, balanced over the feet as ``stand`` is
 (stand.py): at every tick the pelvis is sent so that the whole body's centre of mass goes to
 -(kp e + kd v) from its goal, e its horizontal offset from there and v its velocity, and both
-legs are posed for it in closed form, upright, the feet level. In five parts (PHASES: their ends
-as shares of ``time``; each a smoothstep):
+legs are posed for it in closed form, upright, the feet level. In five parts, each a smoothstep
+(``part_ends``: each swing takes 12 % of ``time``, at most 0.34 s; the weight's three moves the
+rest, in the proportions 18 : 40 : 18; at the default time, 2.8 s, the parts take 18, 12, 40,
+12 and 18 % of it):
 
 1. the CoM's goal moves ``share`` of the way from between the feet onto the trailing foot (the
-   right one in step_left), 18 % of the time;
+   right one in step_left);
 2. the leading foot lifts (``lift`` m at the top, on a sine) and is set down ``width`` m to the
-   side of where it stood, 12 %;
-3. the goal moves across onto the leading foot, 40 %;
-4. the trailing foot lifts and is set down ``width`` m to the side of where it stood, 12 %;
-5. the goal moves back between the feet, 18 %.
+   side of where it stood;
+3. the goal moves across onto the leading foot;
+4. the trailing foot lifts and is set down ``width`` m to the side of where it stood;
+5. the goal moves back between the feet.
 
 A foot that is not swinging is posed where it is, so that the legs do not push against each
 other through the ground; while a foot swings the inverse dynamics leaves its contact out
@@ -20,16 +22,17 @@ other through the ground; while a foot swings the inverse dynamics leaves its co
 its foot needs to reach it (the pelvis over one foot, the feet width and hip width apart); with
 straight legs the foot set down to the side did not reach the ground.
 
-The step is quasi-static: the CoM is over a foot whenever the other swings. Its times follow
-from that: to move the CoM d m in t s by a smoothstep asks for 6 d / t^2 of acceleration, which
-the feet give only with the centre of pressure that much over omega^2 = g / h (1 / 11.4 s^2)
-away from it, inside the support; so a transfer across the feet (part 3: 0.36 m at the default
-width) takes about 1.1 s. At the default time (2.8 s) all of 8 humanoids of body scale 0.85 to
-1.15 step both ways and stand (CPU, stand 1 s before and 2 s after); at 2.0 s 1 of 8 did, with
-the parts at 25, 20, 25, 20 and 10 % of 1.6 s none. benchmarks/capability.py (``--only postures``) has the
-capability over the parameters' domains. They replace keyed versions (hip abduction and knee
-bends as keys, with no weight shift), which toppled a standing humanoid: of 4 of body scale 0.9
-to 1.1, none stayed up (docs/motions.md).
+The step is quasi-static: the CoM is over a foot whenever the other swings. Its times follow from
+that: to move the CoM d m in t s by a smoothstep asks for 6 d / t^2 of acceleration, which the feet
+give only with the centre of pressure that much over omega^2 = g / h (1 / 11.4 s^2) away from it,
+inside the support; so a transfer across the feet (part 3: 0.36 m at the default width) takes about
+1.1 s. At the default time (2.8 s) all of 8 humanoids of body scale 0.85 to 1.15 step both ways and
+stand (CPU, stand 1 s before and 2 s after); at 2.0 s 1 of 8 did, with the parts at 25, 20, 25, 20
+and 10 % of 1.6 s none. The swings are capped in time because a long one failed: at 5.8 s, with the
+swings at 12 % (0.7 s) 7 of 8 stood, capped 8. benchmarks/capability.py (``--only postures``) has
+the capability over the parameters' domains. They replace keyed versions (hip abduction and knee
+bends as keys, with no weight shift), which toppled a standing humanoid: of 4 of body scale 0.9 to
+1.1, none stayed up (docs/motions.md).
 
 The keys are made in one Warp kernel on the simulation's device (kernels/side_step.py,
 float32), from the state gathered there and the feet's places at the start kept there, and
@@ -42,19 +45,30 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from warpanim._warp import device_array, resolve_device
+from warpanim._warp import constant_array, device_array, resolve_device
 from warpanim.conditions import All, Elapsed, Support
 from warpanim.dynamics import body_motion_on_device
-from warpanim.kernels.side_step import SideStepPhases, side_step_keys_kernel
+from warpanim.kernels.side_step import side_step_keys_kernel
 from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 
 from .jump import LEADS
-from .legs import REACH, leg_table
+from .legs import REACH, columns, leg_table, pelvis_and_feet
 from .posture import balance
 from .stand import LEGS, MID_FOOT
 
-PHASES = (0.18, 0.3, 0.7, 0.82)  # of time: the ends of parts 1 to 4 (the module's docstring)
+TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in these proportions
+SWING = 0.12, 0.34  # each swing (parts 2 and 4) takes this share of time, at most this long (s)
+
+
+def part_ends(time):
+    """When parts 1 to 4 of a step of ``time`` [n] s end [n, 4] (s; the module's docstring)."""
+    time = np.asarray(time, float)
+    swing = np.minimum(SWING[0] * time, SWING[1])
+    rest = (time - 2 * swing) / sum(TRANSFERS)
+    one = TRANSFERS[0] * rest
+    return np.stack([one, one + swing, one + swing + TRANSFERS[1] * rest, one + 2 * swing + TRANSFERS[1] * rest], -1)
+
 
 
 class SideStep(ElementaryMovement):
@@ -72,14 +86,13 @@ class SideStep(ElementaryMovement):
         self.name = "step_left" if self.side > 0 else "step_right"
         self.doc = (f"Step `width` m to the {'left' if self.side > 0 else 'right'} in `time` s, balanced: the weight "
                     "onto the trailing foot, the leading foot out, the weight onto it, the trailing foot after it.")
-        self.params = (Param("width", "float", (0.05, 0.4), 0.25, "m", "sideways distance"),
+        self.params = (Param("width", "float", (0.05, 0.35), 0.25, "m", "sideways distance"),
                        Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the whole step"),
-                       Param("share", "float", (0.7, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share "
+                       Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share "
                              "of the way from between the feet to its middle"),
                        Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body "
                              "scale 1)"),
                        *balance(0.5))
-        self._constants = {}  # per device and body names: the body numbers, LEADS, PHASES
 
     def duration(self, params):
         return np.asarray(params["time"], float)
@@ -88,28 +101,22 @@ class SideStep(ElementaryMovement):
         ch, n = state.character, len(state.rows)
         dev = resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(ch, state.on_device(), device=dev)
-        key = (dev, tuple(ch.body_names))
-        if key not in self._constants:
-            phases = SideStepPhases()
-            phases.onto_trailing, phases.leading_out, phases.onto_leading, phases.trailing_in = PHASES
-            self._constants[key] = (device_array([ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")],
-                                                 dev, int), device_array(LEADS, dev), phases)
-        body, leads, phases = self._constants[key]
-        columns = [self.side] + [params[k] for k in ("width", "time", "share", "lift", "kp", "kd")]
-        p = np.stack([np.broadcast_to(np.asarray(c, float), n) for c in columns], 1)
+        p = columns([self.side] + [params[k] for k in ("width", "time", "share", "lift", "kp", "kd")]
+                    + list(np.moveaxis(part_ends(params["time"]), -1, 0)), n)
         keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
         wp.launch(side_step_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, x, com, body, leg_table(state), device_array(p, dev),
-                          device_array(np.broadcast_to(t, n), dev), device_array(state.rows, dev, int),
-                          state.on_device("start", (2, 2), float), leads, phases, wp.vec3(*MID_FOOT), REACH],
+                  inputs=[state.on_device(), ch.nq, x, com, pelvis_and_feet(ch, dev), leg_table(state),
+                          device_array(p, dev), device_array(np.broadcast_to(t, n), dev),
+                          device_array(state.rows, dev, int), state.on_device("start", (2, 2), float),
+                          constant_array(tuple(LEADS), dev), wp.vec3(*MID_FOOT), REACH],
                   outputs=[keys])
         return PackedKeys(self.dofs, keys)
 
     def lifted(self, t, state, params):
         """[n, 2] (the left foot, the right): which foot swings now (parts 2 and 4)."""
-        u = np.asarray(t, float) / np.asarray(params["time"], float)
-        leading = (u > PHASES[0]) & (u < PHASES[1])
-        trailing = (u > PHASES[2]) & (u < PHASES[3])
+        t, ends = np.asarray(t, float), part_ends(params["time"])
+        leading = (t > ends[..., 0]) & (t < ends[..., 1])
+        trailing = (t > ends[..., 2]) & (t < ends[..., 3])
         return np.stack([leading, trailing] if self.side > 0 else [trailing, leading], 1)
 
 

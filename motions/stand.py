@@ -42,7 +42,8 @@ from warpanim.movement import ElementaryMovement, PackedKeys
 from warpanim.params import Param
 from warpanim.rotations import heading, qrot
 
-from .legs import JOINTS, REACH, SIDE_SIGN, centre_of_mass, leg_ik, leg_table, segments
+from .legs import (JOINTS, REACH, SIDE_SIGN, centre_of_mass, columns, leg_ik, leg_table, pelvis_and_feet,
+                   segments)
 
 LEGS = tuple(f"{j}_{s}" for s in "lr" for j in JOINTS)
 MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
@@ -61,9 +62,6 @@ class Stand(ElementaryMovement):
     final = Elapsed(at_least=1.0, relative=True)
     feedback = True
 
-    def __init__(self):
-        self._bodies = {}  # per device and body names: the pelvis' and the feet's body numbers
-
     def duration(self, params):
         return params["time"]
 
@@ -71,14 +69,10 @@ class Stand(ElementaryMovement):
         ch, n = state.character, len(state.rows)
         dev = resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(ch, state.on_device(), device=dev)
-        gains = np.stack([np.broadcast_to(np.asarray(params[k], float), n) for k in ("kp", "kd")], 1)
-        key = (dev, tuple(ch.body_names))
-        if key not in self._bodies:
-            self._bodies[key] = wp.array([ch.body_names.index(b) for b in ("pelvis", "foot_l", "foot_r")], dtype=int,
-                                         device=dev)
+        gains = columns([params["kp"], params["kd"]], n)
         keys = wp.empty((n, len(self.dofs), 2), dtype=float, device=dev)
         wp.launch(stand_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, x, com, self._bodies[key], leg_table(state),
+                  inputs=[state.on_device(), ch.nq, x, com, pelvis_and_feet(ch, dev), leg_table(state),
                           wp.array(gains.astype(np.float32), dtype=float, device=dev), wp.vec3(*MID_FOOT), LEAD, REACH],
                   outputs=[keys])
         return PackedKeys(self.dofs, keys)

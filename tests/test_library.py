@@ -293,22 +293,29 @@ def test_swing_correction_puts_the_ankle_where_asked_in_the_world_by_mujocos_kin
             np.testing.assert_allclose(foot - hip, want, atol=1e-5)
 
 
+def _moving(crowd, rng):
+    """Poses [n, nq] of crowd's n humanoids, every joint perturbed by N(0, 0.05) rad, turned 0.4
+    rad, a little tilted, set down on the ground, and velocities [n, nv] of N(0, 0.2)."""
+    from warpanim.dynamics import set_down
+    n = crowd.num_variants
+    q = crowd.rest_pose()
+    q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
+    q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]
+    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    return set_down(crowd, q, 5e-4), rng.normal(0.0, 0.2, (n, crowd.nv))
+
+
 def test_stands_keys_kernel_poses_the_legs_as_the_numpy_balance_law_and_leg_ik_do(lib, ch):
     """stand's keys, made in a Warp kernel (kernels/stand.py, float32), are those of the float64
     numpy balance law and leg IK (motions/stand.py: balanced_pelvis, legs) for perturbed, moving
     humanoids of body scales 0.85 to 1.15, each DOF keyed once, LEAD s ahead: within 2e-5 rad."""
-    from warpanim.dynamics import forward_kinematics, set_down
+    from warpanim.dynamics import forward_kinematics
     from warpanim.motions.legs import REACH, segments
     from warpanim.motions.stand import LEAD, balanced_pelvis, legs
     stand, n = lib["stand"], 16
     rng = np.random.default_rng(3)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
-    q = crowd.rest_pose()
-    q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
-    q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]  # turned 0.4 rad, a little tilted
-    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
-    q = set_down(crowd, q, 5e-4)
-    qd = rng.normal(0.0, 0.2, (n, crowd.nv))
+    q, qd = _moving(crowd, rng)
     params = {"time": np.full(n, 5.0), "kp": rng.uniform(0.2, 1.0, n), "kd": rng.uniform(0.0, 0.3, n)}
     keys = stand.keys(np.full(n, 0.5), MovementState(crowd, q, qd, None, np.zeros(n), device="cpu"), params)
     var = np.arange(n)
@@ -336,19 +343,14 @@ def test_a_postures_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do
     their docs give, a smoothstep of it over ``time``, held, and back, for perturbed, moving
     humanoids of body scales 0.85 to 1.15 anywhere in the movement, at every key time: within
     5e-5 rad."""
-    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_down
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
     from warpanim.motions.jump import LEADS
     from warpanim.motions.legs import REACH, segments
     from warpanim.motions.stand import balanced_pelvis, legs
     m, n = lib[name], 16
     rng = np.random.default_rng(5)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
-    q = crowd.rest_pose()
-    q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
-    q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]  # turned 0.4 rad, a little tilted
-    q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
-    q = set_down(crowd, q, 5e-4)
-    qd = rng.normal(0.0, 0.2, (n, crowd.nv))
+    q, qd = _moving(crowd, rng)
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
     params["time"] = np.minimum(params["time"], 2.0)
     t = rng.uniform(0.0, 1.0, n) * m.duration(params)
@@ -379,34 +381,26 @@ def test_a_postures_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do
 def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do(lib, ch, name):
     """step_left's and step_right's keys, made in a Warp kernel (kernels/side_step.py, float32),
     are those of the float64 numpy balance law and leg IK (motions/stand.py) for the five parts
-    of motions/side_step.py's docstring, for perturbed, moving humanoids of body scales 0.85 to
+    of motions/side_step.py's docstring (their times as it gives them), for perturbed, moving humanoids of body scales 0.85 to
     1.15 anywhere in the step, at every key time, the swing feet going from where the feet were
     when the step began (kept from its first tick): within 5e-5 rad; the foot that swings is
     the one lifted."""
-    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics, set_down
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
     from warpanim.motions.jump import LEADS
     from warpanim.motions.legs import REACH, segments
-    from warpanim.motions.side_step import PHASES
+    from warpanim.motions.side_step import part_ends
     from warpanim.motions.stand import balanced_pelvis, legs
     from warpanim.rotations import heading
     m, n, side = lib[name], 16, 1.0 if name == "step_left" else -1.0
     rng = np.random.default_rng(6)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
-
-    def moving():
-        q = crowd.rest_pose()
-        q[:, 7:] += rng.normal(0.0, 0.05, (n, crowd.nq - 7))
-        q[:, 3:7] = [np.cos(0.2), 0.02, -0.03, np.sin(0.2)]  # turned 0.4 rad, a little tilted
-        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
-        q[:, :2] += rng.normal(0.0, 0.05, (n, 2))
-        return set_down(crowd, q, 5e-4), rng.normal(0.0, 0.2, (n, crowd.nv))
-
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
-    q0, qd0 = moving()
+    q0, qd0 = _moving(crowd, rng)
     sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
     memo = sim_state(np.zeros(n), q0, qd0)
     m.keys(np.zeros(n), memo, params)  # the first tick: the feet's places kept
-    q, qd = moving()
+    q, qd = _moving(crowd, rng)
+    q[:, :2] += rng.normal(0.0, 0.05, (n, 2))  # the body moved since the step began
     t = rng.uniform(0.0, 1.0, n) * params["time"]
     state = sim_state(t, q, qd)
     state.memo = memo.memo
@@ -420,7 +414,10 @@ def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_
     left = np.stack([-np.sin(yaw), np.cos(yaw)], 1)
     T, width, share = params["time"], params["width"], params["share"]
     ramp = lambda u, a, b: np.clip((u - a) / (b - a), 0, 1) ** 2 * (3 - 2 * np.clip((u - a) / (b - a), 0, 1))  # noqa: E731
-    a, b, c, d = (f * T for f in PHASES)
+    a, b, c, d = part_ends(T).T
+    np.testing.assert_allclose(part_ends(2.8), [0.18 * 2.8, 0.3 * 2.8, 0.7 * 2.8, 0.82 * 2.8])  # as documented
+    swing = np.minimum(0.12 * T, 0.34)
+    np.testing.assert_allclose(np.stack([b - a, d - c, T - d], 1), np.stack([swing, swing, (T - 2 * swing) * 18 / 76], 1))
     depth = REACH * (l1 + l2)
     far = (2 * hip_y + width) * (1 + share) / 2 - hip_y
     low = depth - np.sqrt(np.maximum(depth ** 2 - far ** 2, 0))
@@ -444,8 +441,7 @@ def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_
                                            err_msg=f"{joint}_{s}, key {k}")
     for dof in ("spine_flex", "spine_bend"):
         np.testing.assert_array_equal(keys[dof][1], 0.0)
-    u = t / T
-    lead_swings, trail_swings = (u > PHASES[0]) & (u < PHASES[1]), (u > PHASES[2]) & (u < PHASES[3])
+    lead_swings, trail_swings = (t > a) & (t < b), (t > c) & (t < d)
     assert lead_swings.any() and trail_swings.any()  # both swings are among the instances
     np.testing.assert_array_equal(m.lifted(t, state, params), np.stack(
         [lead_swings, trail_swings] if side > 0 else [trail_swings, lead_swings], 1))

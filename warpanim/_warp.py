@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import warp as wp
 
@@ -27,3 +29,10 @@ def device_array(v, device, dtype=float):
     """v as a Warp array on ``device``: float32 elements (wp.float32, or a vector type such as
     wp.quat over v's last axis), or int32 for dtype int."""
     return wp.array(np.ascontiguousarray(v, np.int32 if dtype is int else np.float32), dtype=dtype, device=device)
+
+
+@functools.lru_cache(maxsize=None)
+def constant_array(values: tuple, device, dtype=float):
+    """device_array of ``values`` (a tuple of numbers), made once per values, device and dtype:
+    a constant for kernels, never to be written."""
+    return device_array(values, device, dtype)
