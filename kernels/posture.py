@@ -31,24 +31,23 @@ def posture_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(d
                         com: wp.array2d(dtype=float), body: wp.array(dtype=int), legs: wp.array2d(dtype=float),
                         p: wp.array2d(dtype=float), t: wp.array(dtype=float), leads: wp.array(dtype=float),
                         extra: wp.array(dtype=int), mid_foot: wp.vec3, reach: float, keys: wp.array3d(dtype=float)):
-    """Launched over n instances. Inputs: state [n, >= nq + nv] their q, then qd (MuJoCo's
-    layout: qd's first two columns the root's horizontal velocity, m/s); x [n, nbody, 7] the
-    bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM and its velocity, as
-    wa.dynamics.body_motion_on_device gives them; body [3] the pelvis', left and right foot's
-    numbers in x; legs [n, 4] each instance's body scale, thigh and shin lengths and the hip
-    joints' distance from the pelvis' sagittal plane (m); p [n, 10] per instance time, hold
-    (s), kp, kd (s), and the target: the knees' bend, the pelvis' pitch forward, spine_flex
-    (rad), how far the CoM's goal goes toward the left foot (-1: over the right one's middle, 0:
-    between them, 1: over the left one's), and two more angles (rad) for the extra DOFs; t [n] s
-    since the posture began; leads [K] s, the keys' times ahead; extra [E] for each DOF keyed
-    after the twelve, the column of p (8 or 9) its target is in; mid_foot the middle of the
-    sole in the foot's frame at scale 1 (m); reach (of l1 + l2) the farthest an ankle is put from
-    its hip. Output: keys [n, 12 + E, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex,
-    ankle_inv of the left leg, then the right's, then spine_flex, spine_bend, then the extra
-    DOFs) the K key times, then their values.
+    """Launched over n instances. Inputs: state [n, >= nq + nv] their q, then qd (MuJoCo's layout);
+    x [n, nbody, 7] the bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM and
+    its velocity, as wa.dynamics.body_motion_on_device gives them; body [3] the pelvis', left and
+    right foot's numbers in x; legs [n, 4] each instance's body scale, thigh and shin lengths and
+    the hip joints' distance from the pelvis' sagittal plane (m); p [n, 10] per instance time, hold
+    (s), kp, kd (s), and the target: the knees' bend, the pelvis' pitch forward, spine_flex (rad),
+    how far the CoM's goal goes toward the left foot (-1: over the right one's middle, 0: between
+    them, 1: over the left one's), and two more angles (rad) for the extra DOFs; t [n] s since the
+    posture began; leads [K] s, the keys' times ahead; extra [E] for each DOF keyed after the
+    twelve, the column of p (8 or 9) its target is in; mid_foot the middle of the sole in the foot's
+    frame at scale 1 (m); reach (of l1 + l2) the farthest an ankle is put from its hip. Output: keys
+    [n, 12 + E, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg,
+    then the right's, then spine_flex, spine_bend, then the extra DOFs) the K key times, then their
+    values.
 
     At each key time the pose is ``posture_share`` of the target; the CoM should move to -(kp e
-    + kd v) from its goal, e its horizontal offset from there and v the root's velocity: so the
+    + kd v) from its goal, e its horizontal offset from there and v its velocity: so the
     pelvis is sent by the difference, facing its heading, pitched, the ankles as far below the
     hips as the knees' bend puts them (at most reach (l1 + l2)), where the feet are, level."""
     i = wp.tid()

@@ -3,8 +3,9 @@
 Each goes from standing to a pose in ``time`` s (a smoothstep), holds it ``hold`` s and comes
 back in ``time`` s, balanced over the feet as ``stand`` is (stand.py): at every tick the pelvis
 is sent so that the whole body's centre of mass goes to -(kp e + kd v) from its goal, e its
-horizontal offset from there and v the root's velocity, and both legs are posed for it in
-closed form from where the feet are, the feet level. The pose is what changes:
+horizontal offset from there and v its velocity (the CoM's, where stand damps the root's: a
+trunk that bows and straightens moves the CoM against the pelvis), and both legs are posed for
+it in closed form from where the feet are, the feet level. The pose is what changes:
 
 * ``squat``: the knees bend by ``depth``, which lowers the hips (the ankles as far below them as
   the bend puts them, as the jump's crouch does), the pelvis pitches forward by 0.3 and the
@@ -26,6 +27,8 @@ capability at scale.
 The keys are made in one Warp kernel on the simulation's device (kernels/posture.py, float32),
 from the state gathered there, and handed to the spline fit as PackedKeys; tests/test_library.py
 checks them against the same law in float64 numpy (stand.py: ``balanced_pelvis``, ``legs``).
+On an H100, 8,192 humanoids squatting, then standing: 2.9 ms of host work per tick (the
+jump's 3.1 ms in the same call; benchmarks/scheduler.py --movement squat).
 """
 
 from __future__ import annotations
@@ -44,14 +47,13 @@ from .jump import LEADS
 from .legs import REACH, columns, leg_table, pelvis_and_feet
 from .stand import LEGS, MID_FOOT
 
+EXTRA = {"neck": 8, "arms": 9}  # the columns of the kernel's p that the extra DOFs' targets are in
 
 
 def balance(kd):
     """The balance law's gains, kp (0.5, as stand's) and kd (s) as given."""
     return (Param("kp", "float", (0.0, 10.0), 0.5, "", "balance: CoM sent to -kp times its offset from its goal"),
             Param("kd", "float", (0.0, 2.0), kd, "s", "and to -kd times its velocity"))
-
-EXTRA = {"neck": 8, "arms": 9}  # the columns of the kernel's p that the extra DOFs' targets are in
 
 
 def timing(what, time_domain, time, longest, hold):

@@ -24,7 +24,7 @@ straight legs the foot set down to the side did not reach the ground.
 
 The step is quasi-static: the CoM is over a foot whenever the other swings. Its times follow from
 that: to move the CoM d m in t s by a smoothstep asks for 6 d / t^2 of acceleration, which the feet
-give only with the centre of pressure that much over omega^2 = g / h (1 / 11.4 s^2) away from it,
+give only with the centre of pressure that much over omega^2 = g / h (11.4 / s^2) away from it,
 inside the support; so a transfer across the feet (part 3: 0.36 m at the default width) takes about
 1.1 s. At the default time (2.8 s) all of 8 humanoids of body scale 0.85 to 1.15 step both ways and
 stand (CPU, stand 1 s before and 2 s after); at 2.0 s 1 of 8 did, with the parts at 25, 20, 25, 20
@@ -38,6 +38,8 @@ The keys are made in one Warp kernel on the simulation's device (kernels/side_st
 float32), from the state gathered there and the feet's places at the start kept there, and
 handed to the spline fit as PackedKeys; tests/test_library.py checks them against the same
 law in float64 numpy (stand.py: ``balanced_pelvis``, ``legs``).
+On an H100, 8,192 humanoids stepping left, then standing: 5.2 ms of host work per tick (the
+jump's 3.1 ms in the same call; benchmarks/scheduler.py --movement step_left).
 """
 
 from __future__ import annotations
@@ -68,7 +70,6 @@ def part_ends(time):
     rest = (time - 2 * swing) / sum(TRANSFERS)
     one = TRANSFERS[0] * rest
     return np.stack([one, one + swing, one + swing + TRANSFERS[1] * rest, one + 2 * swing + TRANSFERS[1] * rest], -1)
-
 
 
 class SideStep(ElementaryMovement):
