@@ -1,7 +1,7 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024]
-        [--only stance,walk,push,stand_walk,jump,postures,compliance]
+        [--only stance,walk,push,stand_walk,jump,postures,library,compliance]
         [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--postures squat,bow,...] [--no-peer]
         (parts of the runs, as for a device call each; on an H200 the stance at one sigma took 141 to 216 s,
         the walk without its peer 351 s, the pushes at four forces 106 to 148 s, the jumps 310 s, the postures
@@ -44,7 +44,10 @@
   balance's gains drawn uniformly over its domain (and of those, the draws with their time in the
   lowest third of its domain). Peer in the same run: their keyed versions (benchmarks/keyed/: the
   same poses as keys, the legs held where the keys put them) at the defaults.
-* compliance: over every step of every instance of the stance, walk, push, jump and posture runs (accumulated on
+* library: every library movement but NOT_STANDING, as the postures (N humanoids, ``stand`` 1 s,
+  the movement at its defaults, ``stand`` 2 s): the share upright at the end with no condition
+  failed. No peer: the keyed versions are the postures'.
+* compliance: over every step of every instance of the stance, walk, push, jump, posture and library runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
   (at most 1: StrainSpd).
@@ -297,6 +300,8 @@ def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
 
 POSTURES = ("squat", "bow", "weight_shift", "greet", "step_left", "step_right")  # balanced (motions/posture.py,
 # motions/side_step.py; greet's bow is one)
+NOT_STANDING = ("stand", "sit_down", "stand_up", "sit_stand_walk", "collapse", "go_limp")  # the library section
+# leaves these out: stand is the stance section's; the others need a seat or end on the ground by design
 KEYED = pathlib.Path(__file__).with_name("keyed")  # their keyed versions, the peer (greet has none)
 GAINS = ("kp", "kd")  # the balance law's, left at their defaults in the draws
 
@@ -333,7 +338,7 @@ def main(argv=None):
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="push forces, N (for 0.2 s)")
-    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,postures,compliance")
+    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,postures,library,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--postures", default=",".join(POSTURES), help="the postures section's movements")
@@ -453,6 +458,13 @@ def main(argv=None):
                 row += (f"{100 * drawn.mean():.1f} % | {100 * fast.mean():.1f} % of {len(fast)} | "
                         f"{100 * peer.mean():.1f} % |")
             lines.append(row)
+            print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    if "library" in only:
+        lines += ["", f"Every library movement but {', '.join(NOT_STANDING)} (`stand` is the stance above), {n:,} "
+                  "humanoids of body scale U(0.85, 1.15), `stand` 1 s, the movement at its defaults, `stand` 2 s: "
+                  "share upright at the end with no condition failed", "", "| movement | upright |", "|---|---|"]
+        for name in sorted(m for m in library() if m not in NOT_STANDING):
+            lines.append(f"| `{name}` | {100 * posture(n, dev, name, False, comp=comp)[0].mean():.1f} % |")
             print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "
