@@ -40,16 +40,17 @@ def posture_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(d
     how far the CoM's goal goes toward the left foot (-1: over the right one's middle, 0: between
     them, 1: over the left one's), and two more angles (rad) for the extra DOFs; t [n] s since the
     posture began; leads [K] s, the keys' times ahead; extra [E] for each DOF keyed after the
-    twelve, the column of p (8 or 9) its target is in; mid_foot the middle of the sole in the foot's
+    fourteen, the column of p (8 or 9) its target is in; mid_foot the middle of the sole in the foot's
     frame at scale 1 (m); reach (of l1 + l2) the farthest an ankle is put from its hip. Output: keys
-    [n, 12 + E, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg,
-    then the right's, then spine_flex, spine_bend, then the extra DOFs) the K key times, then their
-    values.
+    [n, 14 + E, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg,
+    then the right's, then spine_flex, spine_bend, hip_rot_l, hip_rot_r, then the extra DOFs) the K
+    key times, then their values.
 
     At each key time the pose is ``posture_share`` of the target; the CoM should move to -(kp e
     + kd v) from its goal, e its horizontal offset from there and v its velocity: so the
     pelvis is sent by the difference, facing its heading, pitched, the ankles as far below the
-    hips as the knees' bend puts them (at most reach (l1 + l2)), where the feet are, level."""
+    hips as the knees' bend puts them (at most reach (l1 + l2)), where the feet are, level; the
+    hips' rotations 0, as the legs' closed form takes them (a walk leaves them turned)."""
     i = wp.tid()
     s, l1, l2 = legs[i, 0], legs[i, 1], legs[i, 2]
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
@@ -66,10 +67,10 @@ def posture_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(d
             for c in range(5):
                 keys[i, 5 * j + c, k] = leads[k]
                 keys[i, 5 * j + c, K + k] = a[c]
-        keys[i, 10, k] = leads[k]
+        for c in range(10, 14):  # spine_flex, spine_bend, hip_rot_l, hip_rot_r
+            keys[i, c, k] = leads[k]
+            keys[i, c, K + k] = 0.0
         keys[i, 10, K + k] = f * p[i, 6]
-        keys[i, 11, k] = leads[k]
-        keys[i, 11, K + k] = 0.0
         for e in range(extra.shape[0]):
-            keys[i, 12 + e, k] = leads[k]
-            keys[i, 12 + e, K + k] = f * p[i, extra[e]]
+            keys[i, 14 + e, k] = leads[k]
+            keys[i, 14 + e, K + k] = f * p[i, extra[e]]

@@ -46,15 +46,17 @@ def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d
     record ``start`` [size, 2, 2] (the left and right ankle's world XY when the step began) is set
     at t = 0; leads [K] s, the keys' times ahead; mid_foot the middle of the sole in the foot's
     frame at scale 1 (m); reach (of l1 + l2) the stance legs' ankles below their hips. Output: keys
-    [n, 12, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then
-    the right's, then spine_flex, spine_bend) the K key times, then their values.
+    [n, 14, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then
+    the right's, then spine_flex, spine_bend, hip_rot_l, hip_rot_r) the K key times, then their
+    values.
 
     At each key time the CoM should move to -(kp e + kd v) from its goal, e its horizontal
     offset from there and v its velocity; the pelvis is sent by the difference, upright, facing
     its heading; a foot in its swing goes from where it was at the start ``width`` m sideways,
     lifted on a sine, the other is posed where it is; the ankles reach (l1 + l2) below the hips,
     less as much as the leg farthest from its foot needs to reach it over the step (ramped in
-    over the first part and out over the last)."""
+    over the first part and out over the last); the spine straight and the hips' rotations 0, as the
+    legs' closed form takes them (a walk leaves them turned)."""
     i = wp.tid()
     R, now = rows[i], t[i]
     if now == 0.0:
@@ -95,6 +97,6 @@ def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d
             for e in range(5):
                 keys[i, 5 * j + e, k] = leads[k]
                 keys[i, 5 * j + e, K + k] = g[e]
-        for e in range(10, 12):
+        for e in range(10, 14):  # spine_flex, spine_bend, hip_rot_l, hip_rot_r
             keys[i, e, k] = leads[k]
             keys[i, e, K + k] = 0.0

@@ -5,7 +5,8 @@ back in ``time`` s, balanced over the feet as ``stand`` is (stand.py): at every 
 is sent so that the whole body's centre of mass goes to -(kp e + kd v) from its goal, e its
 horizontal offset from there and v its velocity (the CoM's, where stand damps the root's: a
 trunk that bows and straightens moves the CoM against the pelvis), and both legs are posed for
-it in closed form from where the feet are, the feet level. The pose is what changes:
+it in closed form from where the feet are, the feet level, the hips' rotations 0 (HIP_ROT). The pose is
+what changes:
 
 * ``squat``: the knees bend by ``depth``, which lowers the hips (the ankles as far below them as
   the bend puts them, as the jump's crouch does), the pelvis pitches forward by 0.3 and the
@@ -48,6 +49,8 @@ from .legs import REACH, columns, leg_table, pelvis_and_feet
 from .stand import LEGS, MID_FOOT
 
 EXTRA = {"neck": 8, "arms": 9}  # the columns of the kernel's p that the extra DOFs' targets are in
+HIP_ROT = ("hip_rot_l", "hip_rot_r")  # keyed 0, as the legs' closed form (legs.py) takes them: a walk leaves them
+# turned, and a squat after it on feet turned against the pelvis spread them apart (2 of 16 fell, 0 with them keyed)
 
 
 def balance(kd):
@@ -74,7 +77,7 @@ class Posture(ElementaryMovement):
     feedback = True
 
     def __init__(self):
-        self.dofs = LEGS + ("spine_flex", "spine_bend") + tuple(self.extra)
+        self.dofs = LEGS + ("spine_flex", "spine_bend") + HIP_ROT + tuple(self.extra)
 
     def duration(self, params):
         return 2 * np.asarray(params["time"]) + np.asarray(params["hold"])

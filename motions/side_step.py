@@ -3,7 +3,8 @@
 A step of ``width`` m to one side in ``time`` s, balanced over the feet as ``stand`` is
 (stand.py): at every tick the pelvis is sent so that the whole body's centre of mass goes to
 -(kp e + kd v) from its goal, e its horizontal offset from there and v its velocity, and both
-legs are posed for it in closed form, upright, the feet level. In five parts, each a smoothstep
+legs are posed for it in closed form, upright, the feet level, the hips' rotations 0 (posture.py's
+HIP_ROT). In five parts, each a smoothstep
 (``part_ends``: each swing takes 12 % of ``time``, at most 0.34 s; the weight's three moves the
 rest, in the proportions 18 : 40 : 18; at the default time, 2.8 s, the parts take 18, 12, 40,
 12 and 18 % of it):
@@ -56,7 +57,7 @@ from warpanim.params import Param
 
 from .jump import LEADS
 from .legs import REACH, columns, leg_table, pelvis_and_feet
-from .posture import balance
+from .posture import HIP_ROT, balance
 from .stand import LEGS, MID_FOOT
 
 TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in these proportions
@@ -76,7 +77,7 @@ class SideStep(ElementaryMovement):
     """A sideways step (the module's docstring); ``side`` +1 to the left, -1 to the right."""
 
     side = 1.0
-    dofs = LEGS + ("spine_flex", "spine_bend")
+    dofs = LEGS + ("spine_flex", "spine_bend") + HIP_ROT
     swing = ("left_foot", "right_foot")
     initial = Support("feet")
     intermediate = Support("body", present=False)

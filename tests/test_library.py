@@ -439,7 +439,7 @@ def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_
                 np.testing.assert_allclose(times[:, k], lead, rtol=1e-6)
                 np.testing.assert_allclose(values[:, k], want[f"{joint}_{s}"], rtol=0, atol=5e-5,
                                            err_msg=f"{joint}_{s}, key {k}")
-    for dof in ("spine_flex", "spine_bend"):
+    for dof in ("spine_flex", "spine_bend", "hip_rot_l", "hip_rot_r"):  # straight, as the legs' closed form takes them
         np.testing.assert_array_equal(keys[dof][1], 0.0)
     lead_swings, trail_swings = (t > a) & (t < b), (t > c) & (t < d)
     assert lead_swings.any() and trail_swings.any()  # both swings are among the instances
