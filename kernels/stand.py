@@ -59,13 +59,14 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     numbers in x; legs [n, 4] each instance's body scale, thigh and shin lengths and the hip
     joints' distance from the pelvis' sagittal plane (m); gains [n, 2] kp and kd (s); mid_foot
     the middle of the sole in the foot's frame at scale 1 (m); lead (s) the key's time ahead;
-    reach (of l1 + l2) the ankles' depth below the hips. Output: keys [n, 12, 2], per DOF (hip_flex,
-    hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex
-    and spine_bend) the key's time, then its value.
+    reach (of l1 + l2) the ankles' depth below the hips. Output: keys [n, 14, 2], per DOF (hip_flex,
+    hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg, then the right's, then spine_flex,
+    spine_bend, hip_rot_l and hip_rot_r) the key's time, then its value.
 
     The CoM should move to -(kp e + kd v) from the middle of the feet, e its horizontal offset
     from there and v the root's velocity: so the pelvis is sent by the difference, upright,
-    facing its heading, the ankles reach (l1 + l2) below the hips, where the feet are."""
+    facing its heading, the ankles reach (l1 + l2) below the hips, where the feet are; the spine
+    straight and the hips' rotations 0, as the legs' closed form takes them."""
     i = wp.tid()
     pelvis = balanced_pelvis(x, com, i, body, mid_foot * legs[i, 0], 0.0, wp.vec2(state[i, nq], state[i, nq + 1]),
                              gains[i, 0], gains[i, 1])
@@ -77,6 +78,6 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
         for c in range(5):
             keys[i, 5 * j + c, 0] = lead
             keys[i, 5 * j + c, 1] = a[c]
-    for c in range(10, 12):
+    for c in range(10, 14):  # the spine straight, the hips' rotations 0
         keys[i, c, 0] = lead
         keys[i, c, 1] = 0.0

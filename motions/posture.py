@@ -5,7 +5,7 @@ back in ``time`` s, balanced over the feet as ``stand`` is (stand.py): at every 
 is sent so that the whole body's centre of mass goes to -(kp e + kd v) from its goal, e its
 horizontal offset from there and v its velocity (the CoM's, where stand damps the root's: a
 trunk that bows and straightens moves the CoM against the pelvis), and both legs are posed for
-it in closed form from where the feet are, the feet level, the hips' rotations 0 (HIP_ROT). The pose is
+it in closed form from where the feet are, the feet level, the hips' rotations 0 (stand.py's HIP_ROT). The pose is
 what changes:
 
 * ``squat``: the knees bend by ``depth``, which lowers the hips (the ankles as far below them as
@@ -46,11 +46,9 @@ from warpanim.params import Param
 
 from .jump import LEADS
 from .legs import REACH, columns, leg_table, pelvis_and_feet
-from .stand import LEGS, MID_FOOT
+from .stand import HIP_ROT, LEGS, MID_FOOT
 
 EXTRA = {"neck": 8, "arms": 9}  # the columns of the kernel's p that the extra DOFs' targets are in
-HIP_ROT = ("hip_rot_l", "hip_rot_r")  # keyed 0, as the legs' closed form (legs.py) takes them: a walk leaves them
-# turned, and a squat after it on feet turned against the pelvis spread them apart (2 of 16 fell, 0 with them keyed)
 
 
 def balance(kd):

@@ -3,7 +3,7 @@
 A step of ``width`` m to one side in ``time`` s, balanced over the feet as ``stand`` is
 (stand.py): at every tick the pelvis is sent so that the whole body's centre of mass goes to
 -(kp e + kd v) from its goal, e its horizontal offset from there and v its velocity, and both
-legs are posed for it in closed form, upright, the feet level, the hips' rotations 0 (posture.py's
+legs are posed for it in closed form, upright, the feet level, the hips' rotations 0 (stand.py's
 HIP_ROT). In five parts, each a smoothstep
 (``part_ends``: each swing takes 12 % of ``time``, at most 0.34 s; the weight's three moves the
 rest, in the proportions 18 : 40 : 18; at the default time, 2.8 s, the parts take 18, 12, 40,
@@ -57,8 +57,8 @@ from warpanim.params import Param
 
 from .jump import LEADS
 from .legs import REACH, columns, leg_table, pelvis_and_feet
-from .posture import HIP_ROT, balance
-from .stand import LEGS, MID_FOOT
+from .posture import balance
+from .stand import HIP_ROT, LEGS, MID_FOOT
 
 TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in these proportions
 SWING = 0.12, 0.34  # each swing (parts 2 and 4) takes this share of time, at most this long (s)

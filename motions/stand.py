@@ -8,7 +8,8 @@ are, so that the two legs never push against each other through the ground:
   world axes; so the pelvis is sent by the difference, upright, facing its heading, as high as
   the legs reach (REACH of their length: straight knees, as in standing);
 * posture: the hips, knees and ankles are solved in closed form (motions/legs.py) for the
-  ankles where they are and the feet level; the spine is held straight.
+  ankles where they are and the feet level; the spine is held straight and the hips' rotations at 0
+  (HIP_ROT: a walk leaves them turned).
 
 The keys are made in one Warp kernel on the simulation's device (kernels/stand.py, float32; the
 state gathered there, the bodies and the CoM from ``wa.dynamics.body_motion_on_device``) and
@@ -46,6 +47,9 @@ from .legs import (JOINTS, REACH, SIDE_SIGN, centre_of_mass, columns, leg_ik, le
                    segments)
 
 LEGS = tuple(f"{j}_{s}" for s in "lr" for j in JOINTS)
+HIP_ROT = ("hip_rot_l", "hip_rot_r")  # keyed 0 by stand, the postures and the side steps, as the legs' closed form
+# (legs.py) takes them: a walk turns them for its heading and leaves them turned (docs/motions.md, "After a walk");
+# the jump leaves them as it finds them (0 after stand)
 MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
 LEAD = 0.04  # s: how far ahead of now each tick's key lies
 
@@ -53,7 +57,7 @@ LEAD = 0.04  # s: how far ahead of now each tick's key lies
 class Stand(ElementaryMovement):
     name = "stand"
     doc = "Quiet stance for `time` s, balanced: the pelvis kept over the feet, the legs posed from where the feet are."
-    dofs = LEGS + ("spine_flex", "spine_bend")
+    dofs = LEGS + ("spine_flex", "spine_bend") + HIP_ROT
     params = (Param("time", "float", (0.1, 3600.0), 5.0, "s", "how long to stand"),
               Param("kp", "float", (0.0, 10.0), 0.5, "", "CoM sent to -kp times its offset from the middle of the feet"),
               Param("kd", "float", (0.0, 2.0), 0.1, "s", "and to -kd times its velocity"))
