@@ -12,7 +12,7 @@ Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right
 import warp as wp
 
 from .legs import yaw
-from .stand import balanced_pelvis, stance_leg
+from .stand import balanced_pelvis, put_key, put_leg, stance_leg
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
@@ -122,8 +122,7 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
     lift = wp.max(com[i, 2] - x[i, fl, 2], 0.1)
     capture = wp.vec2(com[i, 0], com[i, 1]) + wp.vec2(state[i, nq], state[i, nq + 1]) * wp.sqrt(lift / G)
     mid = capture - laws.mid_foot[0] * s * fwd  # the ankles' middle
-    K = leads.shape[0]
-    for k in range(K):
+    for k in range(leads.shape[0]):
         bend = knee_bend((now + leads[k]) / ts, p, i, down[R] / ts, laws)
         depth = wp.min(wp.sqrt(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * wp.cos(bend)), laws.reach * (l1 + l2))
         for j in range(2):
@@ -131,11 +130,6 @@ def jump_keys_kernel(state: wp.array2d(dtype=float), nq: int, feet: wp.array(dty
             foot = wp.vec2(x[i, b, 0], x[i, b, 1])
             if placed:
                 foot = mid + (1.0 - 2.0 * float(j)) * legs[i, 3] * side
-            a = stance_leg(foot, pelvis, h, 0.0, legs, i, j, depth, laws.reach)
-            for c in range(5):
-                keys[i, 5 * j + c, k] = leads[k]
-                keys[i, 5 * j + c, K + k] = a[c]
-        keys[i, 10, k] = leads[k]
-        keys[i, 10, K + k] = laws.lean * bend
-        keys[i, 11, k] = leads[k]
-        keys[i, 11, K + k] = 0.0
+            put_leg(keys, i, j, k, leads[k], stance_leg(foot, pelvis, h, 0.0, legs, i, j, depth, laws.reach))
+        put_key(keys, i, 10, k, leads[k], laws.lean * bend)
+        put_key(keys, i, 11, k, leads[k], 0.0)

@@ -12,7 +12,7 @@ import warp as wp
 
 from .jump import smooth
 from .legs import yaw
-from .stand import balanced_pelvis, stance_leg
+from .stand import balanced_pelvis, put_key, put_leg, stance_leg
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
@@ -55,22 +55,17 @@ def posture_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(d
     s, l1, l2 = legs[i, 0], legs[i, 1], legs[i, 2]
     h = yaw(state[i, 3], state[i, 4], state[i, 5], state[i, 6])
     v = wp.vec2(com[i, 3], com[i, 4])
-    K = leads.shape[0]
-    for k in range(K):
+    for k in range(leads.shape[0]):
         f = posture_share(t[i] + leads[k], p[i, 0], p[i, 1])
         pelvis = balanced_pelvis(x, com, i, body, mid_foot * s, f * p[i, 7], v, p[i, 2], p[i, 3])
         bend = f * p[i, 4]
         depth = wp.min(wp.sqrt(l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * wp.cos(bend)), reach * (l1 + l2))
         for j in range(2):
             b = body[1 + j]
-            a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, f * p[i, 5], legs, i, j, depth, reach)
-            for c in range(5):
-                keys[i, 5 * j + c, k] = leads[k]
-                keys[i, 5 * j + c, K + k] = a[c]
-        for c in range(10, 14):  # spine_flex, spine_bend, hip_rot_l, hip_rot_r
-            keys[i, c, k] = leads[k]
-            keys[i, c, K + k] = 0.0
-        keys[i, 10, K + k] = f * p[i, 6]
+            put_leg(keys, i, j, k, leads[k],
+                    stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, f * p[i, 5], legs, i, j, depth, reach))
+        put_key(keys, i, 10, k, leads[k], f * p[i, 6])
+        for c in range(11, 14):  # spine_bend, hip_rot_l, hip_rot_r
+            put_key(keys, i, c, k, leads[k], 0.0)
         for e in range(extra.shape[0]):
-            keys[i, 14 + e, k] = leads[k]
-            keys[i, 14 + e, K + k] = f * p[i, extra[e]]
+            put_key(keys, i, 14 + e, k, leads[k], f * p[i, extra[e]])

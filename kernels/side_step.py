@@ -11,7 +11,7 @@ import warp as wp
 
 from .jump import smooth
 from .legs import yaw
-from .stand import balanced_pelvis, stance_leg
+from .stand import balanced_pelvis, put_key, put_leg, stance_leg
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
@@ -77,8 +77,7 @@ def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d
     # pelvis share of the way from between the feet to the near one, the feet width + hip width apart)
     far = (2.0 * legs[i, 3] + width) * (1.0 + share) * 0.5 - legs[i, 3]
     low = depth - wp.sqrt(wp.max(depth * depth - far * far, 0.0))
-    K = leads.shape[0]
-    for k in range(K):
+    for k in range(leads.shape[0]):
         u = now + leads[k]
         drop = low * (ramp(u, 0.0, a) - ramp(u, d, T))
         toward = side * share * (2.0 * ramp(u, b, c) - ramp(u, 0.0, a) - ramp(u, d, T))
@@ -93,10 +92,6 @@ def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d
             if u > u0 and u < u1:
                 foot = wp.vec2(start[R, j, 0], start[R, j, 1]) + ramp(u, u0, u1) * side * width * left
                 ankle -= high * lift(u, u0, u1)
-            g = stance_leg(foot, pelvis, h, 0.0, legs, i, j, ankle, reach)
-            for e in range(5):
-                keys[i, 5 * j + e, k] = leads[k]
-                keys[i, 5 * j + e, K + k] = g[e]
+            put_leg(keys, i, j, k, leads[k], stance_leg(foot, pelvis, h, 0.0, legs, i, j, ankle, reach))
         for e in range(10, 14):  # spine_flex, spine_bend, hip_rot_l, hip_rot_r
-            keys[i, e, k] = leads[k]
-            keys[i, e, K + k] = 0.0
+            put_key(keys, i, e, k, leads[k], 0.0)

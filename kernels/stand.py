@@ -9,9 +9,24 @@ Angles in rad, lengths in m, times in s; world axes, Z up. Legs: 0 left, 1 right
 
 import warp as wp
 
-from .legs import leg_ik_up, yaw
+from .legs import leg_ik_up, vec5, yaw
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
+
+
+@wp.func
+def put_key(keys: wp.array3d(dtype=float), i: int, c: int, k: int, lead: float, value: float):
+    """Key k of DOF column c of instance i in keys [n, D, 2 K] (Simulation.upload_keys' layout:
+    the K times, then the K values): its time ``lead`` (s ahead) and its value."""
+    keys[i, c, k] = lead
+    keys[i, c, keys.shape[2] // 2 + k] = value
+
+
+@wp.func
+def put_leg(keys: wp.array3d(dtype=float), i: int, j: int, k: int, lead: float, a: vec5):
+    """Key k of leg j's five angles a (columns 5 j to 5 j + 4, as stance_leg gives them)."""
+    for c in range(5):
+        put_key(keys, i, 5 * j + c, k, lead, a[c])
 
 
 @wp.func
@@ -74,10 +89,7 @@ def stand_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dty
     depth = reach * (legs[i, 1] + legs[i, 2])
     for j in range(2):
         b = body[1 + j]
-        a = stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, 0.0, legs, i, j, depth, reach)
-        for c in range(5):
-            keys[i, 5 * j + c, 0] = lead
-            keys[i, 5 * j + c, 1] = a[c]
+        put_leg(keys, i, j, 0, lead, stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, 0.0, legs, i, j, depth,
+                                                reach))
     for c in range(10, 14):  # the spine straight, the hips' rotations 0
-        keys[i, c, 0] = lead
-        keys[i, c, 1] = 0.0
+        put_key(keys, i, c, 0, lead, 0.0)

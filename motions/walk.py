@@ -359,7 +359,6 @@ class Walk(ElementaryMovement):
         return np.stack([swing == 0, swing == 1], 1)
 
 
-
 def _ankles(ch, q):
     """Ankles [n, 2 (left, right), 4] of poses q [n, nq] (the pelvis upright, facing +X): X, Y,
     Z from the hip joint and the height above the ground (m)."""
