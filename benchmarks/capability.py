@@ -1,7 +1,7 @@
 """Measured capability of the built-in humanoid with the motion library (issue 5's table).
 
     python benchmarks/capability.py [--device cuda:0] [--instances 1024]
-        [--only stance,walk,push,stand_walk,jump,postures,library,compliance]
+        [--only stance,walk,push,stand_walk,jump,postures,library,seat,compliance]
         [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--postures squat,bow,...] [--no-peer]
         (parts of the runs, as for a device call each; on an H200 the stance at one sigma took 141 to 216 s,
         the walk without its peer 351 s, the pushes at four forces 106 to 148 s, the jumps 310 s, the postures
@@ -47,7 +47,14 @@
 * library: every library movement but NOT_STANDING, as the postures (N humanoids, ``stand`` 1 s,
   the movement at its defaults, ``stand`` 2 s): the share upright at the end with no condition
   failed. No peer: the keyed versions are the postures'.
-* compliance: over every step of every instance of the stance, walk, push, jump, posture and library runs (accumulated on
+* seat: N humanoids of body scale U(0.85, 1.15), each set down with its ankles U(0.10, 0.14) m
+  times its scale in front of a seat (a box SEAT_HEIGHTS m high, its front edge at x = -0.1 m):
+  ``stand`` 0.5 s, ``sit_down`` (told the seat's height), ``stand_up``, ``stand`` 2 s: the share
+  that sat (the seat touched and sit_down done), that got up (stand_up done) and that ended
+  upright with no condition failed; and ``sit_stand_walk`` (sit_down, stand_up, stand 2 s, walk
+  6 steps, stand 2 s) on the 0.44 m seat: the share done and upright. Peer in the same run: the
+  keyed sit_down and stand_up (benchmarks/keyed/), which the balanced ones replaced.
+* compliance: over every step of every instance of the stance, walk, push, jump, posture, library and seat runs (accumulated on
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
   (at most 1: StrainSpd).
@@ -58,6 +65,7 @@ benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking, >= 95 %
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import pathlib
 import sys
 import time
@@ -74,7 +82,7 @@ from warpanim.motions import library
 from warpanim.motions.gait import G, SHIFT
 from warpanim.motions.legs import segments
 from warpanim.motions.walk import SETTLE
-from warpanim.scheduler import DONE
+from warpanim.scheduler import DONE, ENDED
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
@@ -330,6 +338,40 @@ def posture(n, dev, name, draw, keyed=False, comp=None, seed=3):
     return upright(sim) & (np.asarray(sched.status) == DONE), fast
 
 
+SEAT_HEIGHTS = (0.40, 0.44, 0.48)  # m: the seats of the seat section
+SEAT_GAP = (0.10, 0.14)  # m at body scale 1: the seat's front edge behind the ankles
+
+
+def seat(n, dev, height, compound=False, keyed=False, comp=None, seed=4):
+    """Whether each of n humanoids (body scale and gap from the seed) in front of a seat ``height``
+    m high sat (the seat touched, sit_down done), got up (stand_up done) and ended upright with no
+    condition failed, after stand 0.5 s, sit_down, stand_up and stand 2 s (compound: the library's
+    sit_stand_walk; keyed: the keyed sit_down and stand_up of KEYED, each humanoid set down where
+    they were made to sit, its heels 0.25 m in front of the seat, at the origin)."""
+    lib, rng = library(), np.random.default_rng(seed)
+    scale = rng.uniform(0.85, 1.15, n)
+    ch = wa.load_character("humanoid").with_variants(body_scale=scale)
+    contact = dataclasses.replace(CONTACT, boxes=[((-0.35, 0.0, height / 2), (0.25, 0.3, height / 2))])
+    sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=contact)
+    q = ch.rest_pose()
+    q[:, 0] += rng.uniform(*SEAT_GAP, n) * scale - 0.1 if not keyed else 0.2
+    sim.set_state(set_down(ch, q, STANDING_DEPTH), np.zeros((n, ch.nv)))
+    if compound:
+        m, params = lib["sit_stand_walk"], {"sit_down.height": height}
+    else:
+        sit, rise = ((wa.load_movement(KEYED / f"{k}.toml") for k in ("sit_down", "stand_up")) if keyed else
+                     (lib["sit_down"], lib["stand_up"]))
+        m = CompoundMovement("sit_stand", [[lib["stand"], sit, rise, lib["stand"]]])
+        params = {"stand.time": 0.5, "stand#2.time": 2.0} | ({} if keyed else {"sit_down.height": height})
+    sched = wa.Scheduler(sim, m, params=params, tick=TICK)
+    sched.run()
+    if comp is not None:
+        comp.see(sim)
+    node = {nd.movement.name: b for b, nd in enumerate(sched.movement.nodes)}
+    done = lambda name: sched.node_state[:, node[name]] == ENDED  # noqa: E731
+    return done("sit_down"), done("stand_up"), upright(sim) & (np.asarray(sched.status) == DONE)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", default=None)
@@ -338,7 +380,7 @@ def main(argv=None):
     p.add_argument("--sigma", default="0.02,0.05", help="joint perturbations of the stance runs, rad")
     p.add_argument("--distance", type=float, default=30.0)
     p.add_argument("--forces", default=",".join(f"{f:g}" for f in FORCES), help="push forces, N (for 0.2 s)")
-    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,postures,library,compliance")
+    p.add_argument("--only", default="stance,walk,push,stand_walk,jump,postures,library,seat,compliance")
     p.add_argument("--explicit-contact", action="store_true",
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--postures", default=",".join(POSTURES), help="the postures section's movements")
@@ -466,6 +508,22 @@ def main(argv=None):
         for name in sorted(m for m in library() if m not in NOT_STANDING):
             lines.append(f"| `{name}` | {100 * posture(n, dev, name, False, comp=comp)[0].mean():.1f} % |")
             print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    if "seat" in only:
+        lines += ["", f"Sitting down and standing up, {n:,} humanoids of body scale U(0.85, 1.15), the ankles U("
+                  f"{SEAT_GAP[0]:g}, {SEAT_GAP[1]:g}) m x scale in front of the seat, `stand` 0.5 s, `sit_down`, "
+                  "`stand_up`, `stand` 2 s: share that sat, got up, and ended upright with no condition failed; "
+                  "`sit_stand_walk` (then `stand` 2 s and 6 steps of `walk_steps`): share done and upright", "",
+                  "| seat height | movements | sat | got up | upright at the end |", "|---|---|---|---|---|"]
+        for height in SEAT_HEIGHTS:
+            for label, keyed in (("balanced (motions/seat.py)", False), ("keyed (peer)", True)):
+                sat, rose, ok = seat(n, dev, height, keyed=keyed, comp=None if keyed else comp)
+                lines.append(f"| {height:g} m | {label} | {100 * sat.mean():.1f} % | {100 * rose.mean():.1f} % | "
+                             f"{100 * ok.mean():.1f} % |")
+                print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+        sat, rose, ok = seat(n, dev, 0.44, compound=True, comp=comp)
+        lines.append(f"| 0.44 m | `sit_stand_walk` | {100 * sat.mean():.1f} % | {100 * rose.mean():.1f} % | "
+                     f"{100 * ok.mean():.1f} % |")
+        print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if comp is not None:
         lines += ["", f"Muscle compliance over every step of every instance of the runs above "
                   f"(up to {comp.steps:,} instance-steps; a failed instance stops): highest "

@@ -30,19 +30,26 @@ def put_leg(keys: wp.array3d(dtype=float), i: int, j: int, k: int, lead: float, 
 
 
 @wp.func
-def balanced_pelvis(x: wp.array3d(dtype=float), com: wp.array2d(dtype=float), i: int, body: wp.array(dtype=int),
-                    ref: wp.vec3, toward: float, v: wp.vec2, kp: float, kd: float):
-    """Where instance i's pelvis should be (world XY, m): moved so that the CoM goes to -(kp e + kd
-    v) from the middle of the feet's points ``ref`` (m in the foot's frame, at the instance's
-    scale), or ``toward`` of the way from there to the left foot's (-1: the right one's), e its
-    offset from there, v a horizontal velocity (m/s). x [n, nbody, 7] the bodies' poses
-    (position, quaternion wxyz), com [n, 6] the CoM and its velocity; body [3] the pelvis', left
-    and right foot's numbers in x."""
+def between_feet(x: wp.array3d(dtype=float), i: int, body: wp.array(dtype=int), ref: wp.vec3, toward: float):
+    """The middle of instance i's feet's points ``ref`` (m in the foot's frame, at the
+    instance's scale), or ``toward`` of the way from there to the left foot's (-1: the right
+    one's), in the world (m). x [n, nbody, 7] the bodies' poses (position, quaternion wxyz); body
+    [3] the pelvis', left and right foot's numbers in x."""
     at = wp.vec3(0.0, 0.0, 0.0)
     for j in range(2):
         b = body[1 + j]
         r = wp.quat(x[i, b, 4], x[i, b, 5], x[i, b, 6], x[i, b, 3])
         at += (0.5 + (0.5 - float(j)) * toward) * (wp.vec3(x[i, b, 0], x[i, b, 1], x[i, b, 2]) + wp.quat_rotate(r, ref))
+    return at
+
+
+@wp.func
+def balanced_pelvis(x: wp.array3d(dtype=float), com: wp.array2d(dtype=float), i: int, body: wp.array(dtype=int),
+                    ref: wp.vec3, toward: float, v: wp.vec2, kp: float, kd: float):
+    """Where instance i's pelvis should be (world XY, m): moved so that the CoM goes to -(kp e + kd
+    v) from ``between_feet`` (x, i, body, ref, toward), e its offset from there, v a horizontal
+    velocity (m/s); com [n, 6] the CoM and its velocity."""
+    at = between_feet(x, i, body, ref, toward)
     e = wp.vec2(com[i, 0] - at[0], com[i, 1] - at[1])
     p = body[0]
     return wp.vec2(x[i, p, 0], x[i, p, 1]) - (kp * e + kd * v) - e

@@ -76,7 +76,7 @@ def test_motions_list_and_show(lib, capsys):
     assert all(name in out for name in lib)
     assert cli(["motions", "show", "sit_stand_walk"]) == 0
     out = capsys.readouterr().out
-    assert "transition inserted between 'sit_down' and 'walk_start': stand_up" in out
+    assert "transition inserted between 'sit_down' and 'stand': stand_up" in out
     assert cli(["motions", "show", "walk_cycle"]) == 0
     out = capsys.readouterr().out
     assert "stride" in out and "nominal duration: 1.1 s" in out and "right_heel" in out
@@ -89,8 +89,8 @@ def test_transitions_are_the_shortest_connecting_sequence(lib, ch):
     assert find_transition(lib["squat"], lib["sit_down"], lib, ch) == []
     # inserted into a compound, between the right parts only
     sit_walk = lib["sit_stand_walk"]
-    assert [n.movement.name for n in sit_walk.nodes][:3] == ["sit_down", "stand_up", "walk_start"]
-    assert sit_walk.transitions == [("sit_down", "walk_start", ["stand_up"])]
+    assert [n.movement.name for n in sit_walk.nodes][:4] == ["sit_down", "stand_up", "stand", "walk"]
+    assert sit_walk.transitions == [("sit_down", "stand", ["stand_up"])]
 
 
 def test_a_missing_transition_is_a_clear_error(lib, ch, tmp_path):
@@ -592,30 +592,177 @@ def test_balanced_postures_and_steps_keep_standing_humanoids_up_where_their_keye
     assert up == {kind: 4 if kind == "balanced" else 0 for kind in runs}, up
 
 
-def test_sit_down_at_its_defaults_stays_seated(lib, ch, device):
-    """On a seat 0.44 m high whose front edge is 0.25 m behind the heels (docs/motions.md), sit_down
-    at its defaults ends with the seat group touching and the upper body clear, and stays so."""
+def _smooth(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (3 - 2 * u)
+
+
+def _seat_state(crowd, rng, m, t, record):
+    """A MovementState of crowd's perturbed, moving humanoids at t [n] s into seat movement m,
+    its record kept as ``record`` (sit_down's [n], stand_up's [n, 6]), no support point touching."""
+    q, qd = _moving(crowd, rng)
+    n = crowd.num_variants
+    state = MovementState(crowd, q, qd, np.zeros((n, len(crowd.support_point_names)), bool), t, device="cpu")
+    state.on_device("record", np.shape(record)[1:], float).assign(np.asarray(record, np.float32))
+    return state, q, qd
+
+
+@pytest.mark.parametrize("name", ["sit_down", "stand_up"])
+def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, ch, name):
+    """sit_down's and stand_up's keys, made in Warp kernels (kernels/seat.py, float32), are those
+    of the float64 numpy balance law and leg IK (motions/stand.py) for the laws kernels/seat.py's
+    docstrings give, for perturbed, moving humanoids of body scales 0.85 to 1.15, every parameter
+    drawn over its domain, anywhere in the movement and in either state of its record (sit_down:
+    the seat touched or not; stand_up: leaning or rising), at every key time: within 5e-5 rad.
+    stand_up's first tick keeps the pose it starts from, and it starts to rise on the tick the
+    CoM, led by LEAD s of its velocity, is over the middle of the feet."""
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
+    from warpanim.kernels import seat as K
+    from warpanim.motions.jump import LEADS
+    from warpanim.motions.legs import REACH, centre_of_mass, segments
+    from warpanim.motions.stand import MID_FOOT, balanced_pelvis, legs
+    from warpanim.rotations import heading
+    m, n = lib[name], 32
+    rng = np.random.default_rng(9)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    s, var = crowd.body_scale, np.arange(n)
+    params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
+    t = rng.uniform(0.05, 1.5, n) * m.duration(params)
+    l1, l2, _ = segments(crowd, var)
+    lerp = lambda a, b, f: a + (b - a) * f  # noqa: E731
+    if name == "sit_down":
+        record = np.where(rng.uniform(size=n) < 0.5, -1.0, rng.uniform(0.35, 0.6, n))
+    else:
+        leaning = rng.uniform(size=n) < 0.5
+        record = np.stack([rng.uniform(0.35, 0.55, n), rng.uniform(-0.1, 0.6, n), rng.uniform(0.0, 0.6, n),
+                           rng.uniform(0.0, 0.5, n), np.where(leaning, K.LEANING, rng.uniform(0.0, 1.6, n)),
+                           np.where(leaning, 1e9, t - rng.uniform(0.0, 1.0, n))], 1)
+    state, q, qd = _seat_state(crowd, rng, m, t, record)
+    keys = m.keys(t, state, params)
+    x = forward_kinematics(crowd, q).astype(float)
+    v = centre_of_mass_velocity(crowd, q, qd)
+    here = x[:, crowd.body_names.index("pelvis"), :2]
+    feet = [crowd.body_names.index(f"foot_{k}") for k in "lr"]
+    ankle = x[:, feet, 2].mean(1)
+    yaw = heading(q[:, 3:7])
+    fwd = np.stack([np.cos(yaw), np.sin(yaw)], 1)
+    if name == "stand_up":  # its record's update: rising from this tick on where the CoM is over the feet
+        from warpanim.rotations import qrot
+        mid = np.mean([x[:, b, :2] + qrot(x[:, b, 3:], MID_FOOT * s[:, None])[:, :2] for b in feet], 0)
+        over = ((centre_of_mass(crowd, x, var)[:, :2] - mid + K.LEAD * v[:, :2]) * fwd).sum(1) >= 0
+        lean = lambda u: _smooth(u / params["lean"]) + K.FURTHER * _smooth(u / params["lean"] - 1)  # noqa: E731
+        rises = leaning & over
+        record[rises, 4], record[rises, 5] = lean(t)[rises], t[rises]
+        np.testing.assert_allclose(state.kept("record"), record, rtol=1e-6, atol=1e-6)
+        assert rises.any() and (leaning & ~over).any() and (~leaning).any()  # each case is among them
+    for k, lead in enumerate(LEADS):
+        u = t + lead
+        if name == "sit_down":
+            g, r = _smooth(u / params["time"]), _smooth((u - params["time"]) / params["settle"])
+            seated = params["height"] + K.HIPS * s - ankle
+            height = lerp(lerp(REACH * (l1 + l2), seated + K.CLEAR * s, g), seated - K.CLEAR * s, r)
+            height = np.where(record >= 0, np.maximum(height, record - K.PRESS * s), height)
+            ref = MID_FOOT - np.outer(g * params["back"], [1.0, 0.0, 0.0])
+            pelvis = here + (1 - r)[:, None] * (balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], ref)
+                                                - here)
+            pitch = lerp(g * params["pitch"], K.SEATED_PITCH, r)
+            spine, arms = lerp(g * params["spine"], K.SEATED_SPINE, r), lerp(g * params["arms"], K.SEATED_ARMS, r)
+        else:
+            g = np.where(record[:, 4] == K.LEANING, lean(u), np.minimum(lean(u), record[:, 4]))
+            rise = (u - record[:, 5]) / params["time"]
+            height = lerp(record[:, 0], REACH * (l1 + l2), _smooth(rise))
+            hold = 1 - _smooth((rise - K.HOLD) / (1 - K.HOLD))
+            pelvis = here + _smooth(rise / K.FADE)[:, None] * (
+                balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"]) - here)
+            zk = l2 * np.cos(K.TILT)
+            most = l2 * np.sin(K.TILT) - np.sqrt(np.maximum(l1 ** 2 - (height - zk) ** 2, 0))
+            over = np.where(rise > 0, np.maximum(((pelvis - x[:, feet, :2].mean(1)) * fwd).sum(1) - most, 0), 0)
+            pelvis = pelvis - over[:, None] * fwd
+            pitch = lerp(record[:, 1], params["pitch"], g) * hold
+            spine = lerp(record[:, 2], params["spine"], np.minimum(g, 1)) * hold
+            arms = lerp(record[:, 3], params["arms"], np.minimum(g, 1)) * hold
+        want = legs(crowd, x, q, var, pelvis, np.minimum(height, REACH * (l1 + l2)), pitch=pitch)
+        want.update(spine_flex=spine, shoulder_flex_l=arms, shoulder_flex_r=arms)
+        for dof in m.dofs:
+            times, values = keys[dof]
+            np.testing.assert_allclose(times[:, k], lead, rtol=1e-6)
+            np.testing.assert_allclose(values[:, k], want.get(dof, np.zeros(n)), rtol=0, atol=5e-5,
+                                       err_msg=f"{dof}, key {k}")
+
+
+def test_stand_ups_first_tick_keeps_the_pose_it_starts_from(lib, ch):
+    """stand_up's record at t = 0: the hips' height above the ankles, the pelvis' pitch, spine_flex
+    and shoulder_flex_l; then leaning (not yet rising), or, where the CoM is over the feet at
+    once (these humanoids stand), rising from t = 0 with no lean."""
+    from warpanim.dynamics import forward_kinematics
+    from warpanim.kernels import seat as K
+    m, n = lib["stand_up"], 8
+    rng = np.random.default_rng(10)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    state, q, qd = _seat_state(crowd, rng, m, np.zeros(n), np.zeros((n, 6)))
+    m.keys(np.zeros(n), state, {p.name: np.full(n, p.default) for p in m.params})
+    x = forward_kinematics(crowd, q)
+    feet = [crowd.body_names.index(f"foot_{k}") for k in "lr"]
+    fx = np.stack([1 - 2 * (q[:, 5] ** 2 + q[:, 6] ** 2), 2 * (q[:, 4] * q[:, 5] + q[:, 3] * q[:, 6]),
+                   2 * (q[:, 4] * q[:, 6] - q[:, 3] * q[:, 5])], 1)  # the pelvis' forward axis
+    adr = lambda j: crowd.jnt_qposadr[crowd.joint_names.index(j)]  # noqa: E731
+    want = np.stack([x[:, crowd.body_names.index("pelvis"), 2] - x[:, feet, 2].mean(1), np.arcsin(-fx[:, 2]),
+                     q[:, adr("spine_flex")], q[:, adr("shoulder_flex_l")]], 1)
+    record = state.kept("record")
+    np.testing.assert_allclose(record[:, :4], want, rtol=1e-6, atol=2e-6)
+    assert all(tuple(r) in ((K.LEANING, 1e9), (0.0, 0.0)) for r in record[:, 4:]), record[:, 4:]
+
+
+SEAT_GAP = 0.12  # m at body scale 1: the seat's front edge behind the ankles in the tests (docs/motions.md)
+
+
+def _seated_crowd(scales, device, gap=SEAT_GAP):
+    """Humanoids of body scales ``scales`` set down at rest, each with its ankles ``gap`` times
+    its scale in front of a seat 0.44 m high (its front edge at x = -0.1 m; gap None: the heels
+    0.25 m in front of it, where the keyed sit_down was made to sit), and the Simulation."""
+    from warpanim.dynamics import set_down
     from warpanim.simulation import ContactParams
-    sim = wa.Simulation(ch, 1, device=device, contact=ContactParams(boxes=[((-0.55, 0.0, 0.22), (0.25, 0.3, 0.22))]))
-    sim.step(20)
-    sched = wa.Scheduler(sim, lib["sit_down"])
-    sched.run(duration=5.0)
-    seated = lambda g: bool(sim.support[0, ch.support_group(g)].any())  # noqa: E731
-    assert sched.status[0] == 1 and seated("seat") and not seated("upper_body")
-    assert 0.45 < sim.q[0, 2] < 0.56  # the pelvis on the seat
+    n = len(scales)
+    crowd = wa.load_character("humanoid").with_variants(body_scale=scales)
+    sim = wa.Simulation(crowd, n, device=device, contact=ContactParams(boxes=[((-0.35, 0.0, 0.22), (0.25, 0.3, 0.22))]))
+    q = crowd.rest_pose()
+    q[:, 0] += 0.2 if gap is None else gap * np.asarray(scales) - 0.1
+    sim.set_state(set_down(crowd, q, 5e-4), np.zeros((n, crowd.nv)))
+    return crowd, sim
 
 
-def test_stand_up_that_does_not_get_up_ends_failed_and_says_why(lib, ch, device):
-    """stand_up does not get up from the seat yet (docs/motions.md): after sit_down on the seat of
-    test_sit_down_..., the compound sit_stand_walk has ended failed at its stand_up within 3 times
-    sit_down's and stand_up's times, and its reason names stand_up's intermediate condition
-    (fallen back, or not up in time), rather than running on with the body on the seat."""
+def test_sit_down_and_stand_up_seat_humanoids_and_stand_them_up_where_their_keyed_versions_do_not(lib, device):
+    """4 humanoids of body scale 0.85 to 1.15 in front of a seat stand 0.5 s, sit_down, stand_up
+    and stand 2 s: with the balanced movements (motions/seat.py) all 4 sat (the seat group
+    touched, the upper body never) and end upright with no condition failed; with the keyed
+    versions they replace (benchmarks/keyed/), on the seat placed where those were made to sit,
+    none gets up."""
+    from warpanim.scheduler import DONE
+    keyed = pathlib.Path(__file__).parents[1] / "benchmarks" / "keyed"
+    runs = {"balanced": (lib["sit_down"], lib["stand_up"]),
+            "keyed": tuple(wa.load_movement(keyed / f"{k}.toml") for k in ("sit_down", "stand_up"))}
+    up = {}
+    for kind, (sit, rise) in runs.items():
+        crowd, sim = _seated_crowd(np.linspace(0.85, 1.15, 4), device, SEAT_GAP if kind == "balanced" else None)
+        sched = wa.Scheduler(sim, CompoundMovement("sit_stand", [[lib["stand"], sit, rise, lib["stand"]]]),
+                             params={"stand.time": 0.5, "stand#2.time": 2.0}, tick=0.01)
+        sat = np.zeros(4, bool)
+        while sched.running.any():
+            sched.run(duration=0.05)
+            sat |= sim.support[:, crowd.support_group("seat")].any(1)
+        up[kind] = int((sat & (sim.q[:, 2] > 0.75 * crowd.body_scale) & (np.asarray(sched.status) == DONE)).sum())
+    assert up == {"balanced": 4, "keyed": 0}, up
+
+
+def test_a_stand_up_that_cannot_get_up_ends_failed_and_says_why(lib, ch, device):
+    """Lying on the ground meets stand_up's initial condition (the seat group touches); from there
+    it does not get up, and it ends failed on its intermediate condition (the upper body touches,
+    or not up within 3 times its duration) rather than running on."""
     from warpanim.scheduler import FAILED
-    from warpanim.simulation import ContactParams
-    sim = wa.Simulation(ch, 1, device=device, contact=ContactParams(boxes=[((-0.55, 0.0, 0.22), (0.25, 0.3, 0.22))]))
+    sim = wa.Simulation(ch, 1, device=device)
     sim.step(20)
-    sched = wa.Scheduler(sim, lib["sit_stand_walk"], tick=0.01)
-    sched.run(duration=3 * float(lib["sit_down"].env()["duration"][0] + lib["stand_up"].env()["duration"][0]))
+    sched = wa.Scheduler(sim, CompoundMovement("fall_rise", [[lib["collapse"], lib["stand_up"]]]), tick=0.01)
+    sched.run(duration=3 * float(lib["collapse"].env()["duration"][0] + lib["stand_up"].env()["duration"][0]))
     why = sched.why(0)
     assert sched.status[0] == FAILED and "'stand_up': intermediate condition" in why, why
 
