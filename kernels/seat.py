@@ -72,14 +72,18 @@ def ankles_z(x: wp.array3d(dtype=float), i: int, body: wp.array(dtype=int)):
 @wp.func
 def put_pose(keys: wp.array3d(dtype=float), i: int, k: int, lead: float, x: wp.array3d(dtype=float),
              body: wp.array(dtype=int), legs: wp.array2d(dtype=float), pelvis: wp.vec2, h: float, pitch: float,
-             height: float, reach: float, spine: float, arms: float):
+             height: float, reach: float, spine: float, arms: float, under: float):
     """Key k of instance i: both legs for the pelvis at XY ``pelvis`` facing h, pitched, the
-    ankles ``height`` below the hips (at most reach (l1 + l2)) where the feet are; spine_flex,
-    spine_bend, the hips' rotations and both shoulder_flex."""
+    ankles ``height`` below the hips (at most reach (l1 + l2)) where the feet are, but moved
+    sideways ``under`` of the way to below their hips; spine_flex, spine_bend, the hips' rotations
+    and both shoulder_flex."""
     height = wp.min(height, reach * (legs[i, 1] + legs[i, 2]))
+    left = wp.vec2(-wp.sin(h), wp.cos(h))
     for j in range(2):
         b = body[1 + j]
-        put_leg(keys, i, j, k, lead, stance_leg(wp.vec2(x[i, b, 0], x[i, b, 1]), pelvis, h, pitch, legs, i, j, height,
+        foot = wp.vec2(x[i, b, 0], x[i, b, 1])
+        off = (1.0 - 2.0 * float(j)) * legs[i, 3] - wp.dot(foot - pelvis, left)  # from below its hip, sideways
+        put_leg(keys, i, j, k, lead, stance_leg(foot + under * off * left, pelvis, h, pitch, legs, i, j, height,
                                                 reach))
     put_key(keys, i, 10, k, lead, spine)
     for c in range(11, 14):  # spine_bend, hip_rot_l, hip_rot_r
@@ -130,7 +134,7 @@ def sit_down_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
         ref = mid_foot * s - wp.vec3(g * p[i, 8] * s, 0.0, 0.0)
         pelvis = here + (1.0 - r) * (balanced_pelvis(x, com, i, body, ref, 0.0, v, p[i, 2], p[i, 3]) - here)
         put_pose(keys, i, k, leads[k], x, body, legs, pelvis, h, lerp(g * p[i, 4], SEATED_PITCH, r), height, reach,
-                 lerp(g * p[i, 5], SEATED_SPINE, r), lerp(g * p[i, 6], SEATED_ARMS, r))
+                 lerp(g * p[i, 5], SEATED_SPINE, r), lerp(g * p[i, 6], SEATED_ARMS, r), 0.0)
 
 
 @wp.kernel
@@ -148,10 +152,12 @@ def stand_up_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
 
     The lean: the pitch, spine and arms from where they were to the lean's pose over ``lean``
     s (and the pitch on, by up to FURTHER of it, over as long again), the pelvis asked where it
-    is, until the CoM led by LEAD s of its velocity is over the middle of the feet; there the
-    lean stops and the rise begins: over ``time`` s the hips go up to the legs' reach, the lean
-    held over HOLD of it and then undone, the balance's weight from 0 to 1 over FADE of it, the
-    hips no further forward of the ankles than shins leaning TILT rad put them at that height."""
+    is and the feet, light on the ground, set down below the hips sideways, until the CoM led by
+    LEAD s of its velocity is over the middle of the feet; there the lean stops and the rise
+    begins: over ``time`` s the hips go up to the legs' reach, the lean held over HOLD of it and
+    then undone, the balance's weight from 0 to 1 over FADE of it (and the feet's move below the
+    hips from 1 to 0), the hips no further forward of the ankles than shins leaning TILT rad put
+    them at that height."""
     i = wp.tid()
     R, now, s, l1, l2 = rows[i], t[i], legs[i, 0], legs[i, 1], legs[i, 2]
     first, second = p[i, 0], p[i, 1]
@@ -171,7 +177,7 @@ def stand_up_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
             record[R, 4] = lean(now, first)
             record[R, 5] = now
     here = wp.vec2(x[i, body[0], 0], x[i, body[0], 1])
-    feet = 0.5 * wp.vec2(x[i, body[1], 0] + x[i, body[2], 0], x[i, body[1], 1] + x[i, body[2], 1])  # the ankles'
+    feet = 0.5 * wp.vec2(x[i, body[1], 0] + x[i, body[2], 0], x[i, body[1], 1] + x[i, body[2], 1])  # ankles' middle
     for k in range(leads.shape[0]):
         u = now + leads[k]
         g = lean(u, first)
@@ -187,4 +193,5 @@ def stand_up_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
             most = l2 * wp.sin(TILT) - wp.sqrt(wp.max(l1 * l1 - (height - zk) * (height - zk), 0.0))
             pelvis -= wp.max(wp.dot(pelvis - feet, fwd) - most, 0.0) * fwd
         put_pose(keys, i, k, leads[k], x, body, legs, pelvis, h, lerp(record[R, 1], p[i, 4], g) * hold, height, reach,
-                 lerp(record[R, 2], p[i, 5], wp.min(g, 1.0)) * hold, lerp(record[R, 3], p[i, 6], wp.min(g, 1.0)) * hold)
+                 lerp(record[R, 2], p[i, 5], wp.min(g, 1.0)) * hold, lerp(record[R, 3], p[i, 6], wp.min(g, 1.0)) * hold,
+                 1.0 - smooth(rise / FADE))

@@ -14,8 +14,9 @@ ankles, as a chair stands behind a person about to sit (docs/motions.md).
   onto the seat.
 * ``stand_up`` leans forward from where it sits (the pelvis pitched by `pitch`, the spine by
   `spine`, the arms reaching forward by `arms`, in `lean` s, and the pitch further if need be),
-  the pelvis held on the seat, until the CoM, led by 0.8 s of its velocity, is over the middle
-  of the feet: then it rises as a squat comes up, in `time` s, the balance fading in over the
+  the pelvis held on the seat and the feet set down below the hips sideways (they slide in
+  while they carry little), until the CoM, led by 0.8 s of its velocity, is over the middle of
+  the feet: then it rises as a squat comes up, in `time` s, the balance fading in over the
   first 30 % of it and the lean held as long, the hips kept back far enough over the feet for
   the shins' lean that the ankles' dorsiflexion (35 degrees at most) allows.
 

@@ -613,7 +613,8 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
     of the float64 numpy balance law and leg IK (motions/stand.py) for the laws kernels/seat.py's
     docstrings give, for perturbed, moving humanoids of body scales 0.85 to 1.15, every parameter
     drawn over its domain, anywhere in the movement and in either state of its record (sit_down:
-    the seat touched or not; stand_up: leaning or rising), at every key time: within 5e-5 rad.
+    the seat touched or not; stand_up: leaning or rising, the feet moved toward below the hips
+    while it leans), at every key time: within 5e-5 rad.
     stand_up's first tick keeps the pose it starts from, and it starts to rise on the tick the
     CoM, led by LEAD s of its velocity, is over the middle of the feet."""
     from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
@@ -628,7 +629,7 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
     s, var = crowd.body_scale, np.arange(n)
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
     t = rng.uniform(0.05, 1.5, n) * m.duration(params)
-    l1, l2, _ = segments(crowd, var)
+    l1, l2, hip_y = segments(crowd, var)
     lerp = lambda a, b, f: a + (b - a) * f  # noqa: E731
     if name == "sit_down":
         record = np.where(rng.uniform(size=n) < 0.5, -1.0, rng.uniform(0.35, 0.6, n))
@@ -681,7 +682,15 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
             pitch = lerp(record[:, 1], params["pitch"], g) * hold
             spine = lerp(record[:, 2], params["spine"], np.minimum(g, 1)) * hold
             arms = lerp(record[:, 3], params["arms"], np.minimum(g, 1)) * hold
-        want = legs(crowd, x, q, var, pelvis, np.minimum(height, REACH * (l1 + l2)), pitch=pitch)
+        ankles = x[:, feet, :2]
+        if name == "stand_up":  # while it leans, the feet set down below their hips, sideways
+            left = np.stack([-np.sin(yaw), np.cos(yaw)], 1)
+            under = 1 - _smooth(rise / K.FADE)
+            for j, sign in enumerate((1.0, -1.0)):
+                off = sign * hip_y - ((ankles[:, j] - pelvis) * left).sum(1)
+                ankles[:, j] += (under * off)[:, None] * left
+        want = legs(crowd, x, q, var, pelvis, np.minimum(height, REACH * (l1 + l2)), ankles, np.ones(n, bool),
+                    pitch=pitch)
         want.update(spine_flex=spine, shoulder_flex_l=arms, shoulder_flex_r=arms)
         for dof in m.dofs:
             times, values = keys[dof]
