@@ -108,8 +108,9 @@ def sit_down_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
     The squat: from standing, the hips to HIPS + CLEAR above the seat and the pose's pitch, spine
     and arms in proportion, a smoothstep over ``time``, balanced with the CoM's goal moved back
     by ``back`` in proportion; then over ``settle`` the hips on down to HIPS - CLEAR above it
-    (but, once the seat touches, no lower than PRESS below where they touched it), the trunk
-    and arms to the seated pose and the balance's weight from 1 to 0."""
+    (but, once the seat has touched, no lower than PRESS below where they touched it while it
+    touches, 3 PRESS while it does not: a body hovering just above the seat goes on down), the
+    trunk and arms to the seated pose and the balance's weight from 1 to 0."""
     i = wp.tid()
     R, now, s = rows[i], t[i], legs[i, 0]
     time, settle = p[i, 0], p[i, 1]
@@ -130,7 +131,7 @@ def sit_down_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
         g, r = smooth(u / time), smooth((u - time) / settle)
         height = lerp(lerp(reach * (legs[i, 1] + legs[i, 2]), seated + CLEAR * s, g), seated - CLEAR * s, r)
         if touched[R] >= 0.0:
-            height = wp.max(height, touched[R] - PRESS * s)
+            height = wp.max(height, touched[R] - PRESS * s * (1.0 + 2.0 * (1.0 - touching)))
         ref = mid_foot * s - wp.vec3(g * p[i, 8] * s, 0.0, 0.0)
         pelvis = here + (1.0 - r) * (balanced_pelvis(x, com, i, body, ref, 0.0, v, p[i, 2], p[i, 3]) - here)
         put_pose(keys, i, k, leads[k], x, body, legs, pelvis, h, lerp(g * p[i, 4], SEATED_PITCH, r), height, reach,

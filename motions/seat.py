@@ -9,7 +9,8 @@ ankles, as a chair stands behind a person about to sit (docs/motions.md).
 * ``sit_down`` squats, balanced over the feet, until the hips are just above the seat (the
   pelvis pitched forward, the spine flexed and the arms reaching forward on the way, the CoM's
   goal moved `back` behind the middle of the feet), then, over `settle` s, lowers them onto it
-  (once the seat touches, no further than 1 cm below where it touched) while the trunk comes up
+  (once the seat has touched, no further than 1 cm below where it touched while it touches, 3 cm
+  while it does not) while the trunk comes up
   to the seated pose and the balance fades out (the pelvis asked where it is): the weight goes
   onto the seat.
 * ``stand_up`` leans forward from where it sits (the pelvis pitched by `pitch`, the spine by

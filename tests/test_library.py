@@ -597,12 +597,16 @@ def _smooth(u):
     return u * u * (3 - 2 * u)
 
 
-def _seat_state(crowd, rng, m, t, record):
+def _seat_state(crowd, rng, m, t, record, on_seat=None):
     """A MovementState of crowd's perturbed, moving humanoids at t [n] s into seat movement m,
-    its record kept as ``record`` (sit_down's [n], stand_up's [n, 6]), no support point touching."""
+    its record kept as ``record`` (sit_down's [n], stand_up's [n, 6]), the seat group's support
+    points touching where ``on_seat`` [n] is set, no other."""
     q, qd = _moving(crowd, rng)
     n = crowd.num_variants
-    state = MovementState(crowd, q, qd, np.zeros((n, len(crowd.support_point_names)), bool), t, device="cpu")
+    support = np.zeros((n, len(crowd.support_point_names)), bool)
+    if on_seat is not None:
+        support[np.ix_(on_seat, crowd.support_group("seat"))] = True
+    state = MovementState(crowd, q, qd, support, t, device="cpu")
     state.on_device("record", np.shape(record)[1:], float).assign(np.asarray(record, np.float32))
     return state, q, qd
 
@@ -613,8 +617,8 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
     of the float64 numpy balance law and leg IK (motions/stand.py) for the laws kernels/seat.py's
     docstrings give, for perturbed, moving humanoids of body scales 0.85 to 1.15, every parameter
     drawn over its domain, anywhere in the movement and in either state of its record (sit_down:
-    the seat touched or not; stand_up: leaning or rising, the feet moved toward below the hips
-    while it leans), at every key time: within 5e-5 rad.
+    the seat touched or not, touching now or not; stand_up: leaning or rising, the feet moved
+    toward below the hips while it leans), at every key time: within 5e-5 rad.
     stand_up's first tick keeps the pose it starts from, and it starts to rise on the tick the
     CoM, led by LEAD s of its velocity, is over the middle of the feet."""
     from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
@@ -631,6 +635,7 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
     t = rng.uniform(0.05, 1.5, n) * m.duration(params)
     l1, l2, hip_y = segments(crowd, var)
     lerp = lambda a, b, f: a + (b - a) * f  # noqa: E731
+    on_seat = rng.uniform(size=n) < 0.5
     if name == "sit_down":
         record = np.where(rng.uniform(size=n) < 0.5, -1.0, rng.uniform(0.35, 0.6, n))
     else:
@@ -638,7 +643,7 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
         record = np.stack([rng.uniform(0.35, 0.55, n), rng.uniform(-0.1, 0.6, n), rng.uniform(0.0, 0.6, n),
                            rng.uniform(0.0, 0.5, n), np.where(leaning, K.LEANING, rng.uniform(0.0, 1.6, n)),
                            np.where(leaning, 1e9, t - rng.uniform(0.0, 1.0, n))], 1)
-    state, q, qd = _seat_state(crowd, rng, m, t, record)
+    state, q, qd = _seat_state(crowd, rng, m, t, record, on_seat)
     keys = m.keys(t, state, params)
     x = forward_kinematics(crowd, q).astype(float)
     v = centre_of_mass_velocity(crowd, q, qd)
@@ -647,6 +652,11 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
     ankle = x[:, feet, 2].mean(1)
     yaw = heading(q[:, 3:7])
     fwd = np.stack([np.cos(yaw), np.sin(yaw)], 1)
+    if name == "sit_down":  # its record's update: the hips' height above the ankles where the seat first touches
+        first = on_seat & (record < 0)
+        record = np.where(first, x[:, crowd.body_names.index("pelvis"), 2] - ankle, record)
+        np.testing.assert_allclose(state.kept("record"), record, rtol=1e-6, atol=1e-6)
+        assert first.any() and (on_seat & ~first).any() and (~on_seat & (record >= 0)).any() and (record < 0).any()
     if name == "stand_up":  # its record's update: rising from this tick on where the CoM is over the feet
         from warpanim.rotations import qrot
         mid = np.mean([x[:, b, :2] + qrot(x[:, b, 3:], MID_FOOT * s[:, None])[:, :2] for b in feet], 0)
@@ -662,7 +672,7 @@ def test_the_seat_movements_keys_kernels_key_them_as_their_float64_laws_do(lib, 
             g, r = _smooth(u / params["time"]), _smooth((u - params["time"]) / params["settle"])
             seated = params["height"] + K.HIPS * s - ankle
             height = lerp(lerp(REACH * (l1 + l2), seated + K.CLEAR * s, g), seated - K.CLEAR * s, r)
-            height = np.where(record >= 0, np.maximum(height, record - K.PRESS * s), height)
+            height = np.where(record >= 0, np.maximum(height, record - K.PRESS * s * np.where(on_seat, 1, 3)), height)
             ref = MID_FOOT - np.outer(g * params["back"], [1.0, 0.0, 0.0])
             pelvis = here + (1 - r)[:, None] * (balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], ref)
                                                 - here)
