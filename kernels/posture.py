@@ -27,10 +27,10 @@ def posture_share(u: float, time: float, hold: float):
 
 
 @wp.kernel
-def posture_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dtype=float),
+def posture_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=float),
                         com: wp.array2d(dtype=float), body: wp.array(dtype=int), legs: wp.array2d(dtype=float),
-                        p: wp.array2d(dtype=float), t: wp.array(dtype=float), leads: wp.array(dtype=float),
-                        extra: wp.array(dtype=int), mid_foot: wp.vec3, reach: float, keys: wp.array3d(dtype=float)):
+                        p: wp.array2d(dtype=float), t: wp.array(dtype=float), extra: wp.array(dtype=int),
+                        leads: wp.array(dtype=float), mid_foot: wp.vec3, reach: float, keys: wp.array3d(dtype=float)):
     """Launched over n instances. Inputs: state [n, >= nq + nv] their q, then qd (MuJoCo's layout);
     x [n, nbody, 7] the bodies' world poses (position, quaternion wxyz) and com [n, 6] the CoM and
     its velocity, as wa.dynamics.body_motion_on_device gives them; body [3] the pelvis', left and
@@ -39,8 +39,8 @@ def posture_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(d
     (s), kp, kd (s), and the target: the knees' bend, the pelvis' pitch forward, spine_flex (rad),
     how far the CoM's goal goes toward the left foot (-1: over the right one's middle, 0: between
     them, 1: over the left one's), and two more angles (rad) for the extra DOFs; t [n] s since the
-    posture began; leads [K] s, the keys' times ahead; extra [E] for each DOF keyed after the
-    fourteen, the column of p (8 or 9) its target is in; mid_foot the middle of the sole in the foot's
+    posture began; extra [E] for each DOF keyed after the fourteen, the column of p (8 or 9) its
+    target is in; leads [K] s, the keys' times ahead; mid_foot the middle of the sole in the foot's
     frame at scale 1 (m); reach (of l1 + l2) the farthest an ankle is put from its hip. Output: keys
     [n, 14 + E, 2 K], per DOF (hip_flex, hip_abd, knee_flex, ankle_flex, ankle_inv of the left leg,
     then the right's, then spine_flex, spine_bend, hip_rot_l, hip_rot_r, then the extra DOFs) the K

@@ -179,6 +179,7 @@ def stand_up_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
             record[R, 5] = now
     here = wp.vec2(x[i, body[0], 0], x[i, body[0], 1])
     feet = 0.5 * wp.vec2(x[i, body[1], 0] + x[i, body[2], 0], x[i, body[1], 1] + x[i, body[2], 1])  # ankles' middle
+    balanced = balanced_pelvis(x, com, i, body, mid_foot * s, 0.0, v, p[i, 2], p[i, 3])  # the same at every key
     for k in range(leads.shape[0]):
         u = now + leads[k]
         g = lean(u, first)
@@ -187,8 +188,7 @@ def stand_up_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=flo
         rise = (u - record[R, 5]) / second  # of the rise (negative before it)
         height = lerp(record[R, 0], reach * (l1 + l2), smooth(rise))
         hold = 1.0 - smooth((rise - HOLD) / (1.0 - HOLD))
-        pelvis = here + smooth(rise / FADE) * (balanced_pelvis(x, com, i, body, mid_foot * s, 0.0, v, p[i, 2],
-                                                               p[i, 3]) - here)
+        pelvis = here + smooth(rise / FADE) * (balanced - here)
         if rise > 0.0:  # no further forward than the shins, at most TILT from upright, reach over the feet
             zk = l2 * wp.cos(TILT)
             most = l2 * wp.sin(TILT) - wp.sqrt(wp.max(l1 * l1 - (height - zk) * (height - zk), 0.0))

@@ -29,7 +29,7 @@ def lift(u: float, a: float, b: float):
 
 
 @wp.kernel
-def side_step_keys_kernel(state: wp.array2d(dtype=float), nq: int, x: wp.array3d(dtype=float),
+def side_step_keys_kernel(state: wp.array2d(dtype=float), x: wp.array3d(dtype=float),
                           com: wp.array2d(dtype=float), body: wp.array(dtype=int), legs: wp.array2d(dtype=float),
                           p: wp.array2d(dtype=float), t: wp.array(dtype=float), rows: wp.array(dtype=int),
                           start: wp.array3d(dtype=float), leads: wp.array(dtype=float),

@@ -51,6 +51,25 @@ from .stand import HIP_ROT, LEGS, MID_FOOT
 EXTRA = {"neck": 8, "arms": 9}  # the columns of the kernel's p that the extra DOFs' targets are in
 
 
+def balanced_keys(kernel, dofs, t, state, p, inputs=lambda dev: []):
+    """PackedKeys for ``dofs`` made by one of the balanced movements' kernels (the postures', the
+    side steps', the seat movements') on the state's device (the simulation's: the keys stay
+    there), launched over its n instances as kernel(state, x, com, body, legs, p, t, *inputs(dev),
+    leads, mid_foot, reach, keys): the state, its bodies' poses and CoM, the pelvis' and feet's
+    body numbers, the leg table, p [n, P] the movement's columns, t [n] s since it began, then
+    whatever else the kernel takes (made on dev), LEADS, MID_FOOT and REACH."""
+    ch, n = state.character, len(state.rows)
+    dev = resolve_device(state.device)
+    x, com = body_motion_on_device(ch, state.on_device(), device=dev)
+    keys = wp.empty((n, len(dofs), 2 * len(LEADS)), dtype=float, device=dev)
+    wp.launch(kernel, dim=n, device=dev,
+              inputs=[state.on_device(), x, com, pelvis_and_feet(ch, dev), leg_table(state), device_array(p, dev),
+                      device_array(np.broadcast_to(t, n), dev), *inputs(dev), constant_array(tuple(LEADS), dev),
+                      wp.vec3(*MID_FOOT), REACH],
+              outputs=[keys])
+    return PackedKeys(dofs, keys)
+
+
 def balance(kd):
     """The balance law's gains, kp (0.5, as stand's) and kd (s) as given."""
     return (Param("kp", "float", (0.0, 10.0), 0.5, "", "balance: CoM sent to -kp times its offset from its goal"),
@@ -84,21 +103,11 @@ class Posture(ElementaryMovement):
         raise NotImplementedError
 
     def keys(self, t, state, params):
-        ch, n = state.character, len(state.rows)
-        dev = resolve_device(state.device)  # the simulation's: the keys stay there
-        x, com = body_motion_on_device(ch, state.on_device(), device=dev)
         pose = self.target(params)
         p = columns([params[k] for k in ("time", "hold", "kp", "kd")]
-                    + [pose.get(k, 0.0) for k in ("bend", "pitch", "spine", "toward", "neck", "arms")], n)
-        keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
-        wp.launch(posture_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, x, com, pelvis_and_feet(ch, dev), leg_table(state),
-                          device_array(p, dev), device_array(np.broadcast_to(t, n), dev),
-                          constant_array(tuple(LEADS), dev),
-                          constant_array(tuple(EXTRA[c] for c in self.extra.values()), dev, int),
-                          wp.vec3(*MID_FOOT), REACH],
-                  outputs=[keys])
-        return PackedKeys(self.dofs, keys)
+                    + [pose.get(k, 0.0) for k in ("bend", "pitch", "spine", "toward", "neck", "arms")], len(state.rows))
+        extra = tuple(EXTRA[c] for c in self.extra.values())
+        return balanced_keys(posture_keys_kernel, self.dofs, t, state, p, lambda dev: [constant_array(extra, dev, int)])
 
 
 class Squat(Posture):

@@ -31,19 +31,16 @@ benchmarks/capability.py (``--only seat``) measures them over a crowd.
 from __future__ import annotations
 
 import numpy as np
-import warp as wp
 
-from warpanim._warp import constant_array, device_array, resolve_device
+from warpanim._warp import constant_array, device_array
 from warpanim.conditions import All, Elapsed, Support
-from warpanim.dynamics import body_motion_on_device
 from warpanim.kernels.seat import sit_down_keys_kernel, stand_up_keys_kernel
-from warpanim.movement import ElementaryMovement, PackedKeys
+from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 
-from .jump import LEADS
-from .legs import REACH, columns, leg_table, pelvis_and_feet
-from .posture import balance
-from .stand import HIP_ROT, LEGS, MID_FOOT
+from .legs import columns
+from .posture import balance, balanced_keys
+from .stand import HIP_ROT, LEGS
 
 ARMS = ("shoulder_flex_l", "shoulder_flex_r")
 
@@ -62,18 +59,10 @@ class Seat(ElementaryMovement):
         raise NotImplementedError
 
     def keys(self, t, state, params):
-        ch, n = state.character, len(state.rows)
-        dev = resolve_device(state.device)  # the simulation's: the keys stay there
-        x, com = body_motion_on_device(ch, state.on_device(), device=dev)
-        keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
-        wp.launch(self.kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), x, com, pelvis_and_feet(ch, dev), leg_table(state),
-                          device_array(columns([params[k] for k in self.columns], n), dev),
-                          device_array(np.broadcast_to(t, n), dev), device_array(state.rows, dev, int),
-                          state.on_device("record", self.record, float), self.extra(ch, dev),
-                          constant_array(tuple(LEADS), dev), wp.vec3(*MID_FOOT), REACH],
-                  outputs=[keys])
-        return PackedKeys(self.dofs, keys)
+        p = columns([params[k] for k in self.columns], len(state.rows))
+        return balanced_keys(self.kernel, self.dofs, t, state, p, lambda dev: [
+            device_array(state.rows, dev, int), state.on_device("record", self.record, float),
+            self.extra(state.character, dev)])
 
 
 class SitDown(Seat):

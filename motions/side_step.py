@@ -46,19 +46,16 @@ jump's 3.1 ms in the same call; benchmarks/scheduler.py --movement step_left).
 from __future__ import annotations
 
 import numpy as np
-import warp as wp
 
-from warpanim._warp import constant_array, device_array, resolve_device
+from warpanim._warp import device_array
 from warpanim.conditions import All, Elapsed, Support
-from warpanim.dynamics import body_motion_on_device
 from warpanim.kernels.side_step import side_step_keys_kernel
-from warpanim.movement import ElementaryMovement, PackedKeys
+from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 
-from .jump import LEADS
-from .legs import REACH, columns, leg_table, pelvis_and_feet
-from .posture import balance
-from .stand import HIP_ROT, LEGS, MID_FOOT
+from .legs import columns
+from .posture import balance, balanced_keys
+from .stand import HIP_ROT, LEGS
 
 TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in these proportions
 SWING = 0.12, 0.34  # each swing (parts 2 and 4) takes this share of time, at most this long (s)
@@ -100,19 +97,10 @@ class SideStep(ElementaryMovement):
         return np.asarray(params["time"], float)
 
     def keys(self, t, state, params):
-        ch, n = state.character, len(state.rows)
-        dev = resolve_device(state.device)  # the simulation's: the keys stay there
-        x, com = body_motion_on_device(ch, state.on_device(), device=dev)
         p = columns([self.side] + [params[k] for k in ("width", "time", "share", "lift", "kp", "kd")]
-                    + list(np.moveaxis(part_ends(params["time"]), -1, 0)), n)
-        keys = wp.empty((n, len(self.dofs), 2 * len(LEADS)), dtype=float, device=dev)
-        wp.launch(side_step_keys_kernel, dim=n, device=dev,
-                  inputs=[state.on_device(), ch.nq, x, com, pelvis_and_feet(ch, dev), leg_table(state),
-                          device_array(p, dev), device_array(np.broadcast_to(t, n), dev),
-                          device_array(state.rows, dev, int), state.on_device("start", (2, 2), float),
-                          constant_array(tuple(LEADS), dev), wp.vec3(*MID_FOOT), REACH],
-                  outputs=[keys])
-        return PackedKeys(self.dofs, keys)
+                    + list(np.moveaxis(part_ends(params["time"]), -1, 0)), len(state.rows))
+        return balanced_keys(side_step_keys_kernel, self.dofs, t, state, p, lambda dev: [
+            device_array(state.rows, dev, int), state.on_device("start", (2, 2), float)])
 
     def lifted(self, t, state, params):
         """[n, 2] (the left foot, the right): which foot swings now (parts 2 and 4)."""
