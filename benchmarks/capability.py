@@ -39,11 +39,14 @@
   same run: the same with the jump's balance off (its kp, kd and land_kd 0).
 * postures: N humanoids of body scale U(0.85, 1.15), set down on the ground, ``stand`` 1 s, then
   ``squat``, ``bow``, ``weight_shift`` (balanced, motions/posture.py), ``greet`` (its bow one),
-  ``step_left`` or ``step_right`` (balanced, motions/side_step.py), then ``stand`` 2 s: the share
+  ``step_left`` or ``step_right`` (balanced, motions/side_step.py), ``turn`` (balanced,
+  motions/turn.py), then ``stand`` 2 s: the share
   upright at the end with no condition failed, at the defaults and with every parameter but the
   balance's gains drawn uniformly over its domain (and of those, the draws with their time in the
-  lowest third of its domain). Peer in the same run: their keyed versions (benchmarks/keyed/: the
-  same poses as keys, the legs held where the keys put them) at the defaults.
+  lowest third of its domain); and ``turn`` (balanced, motions/turn.py): how far from the angle
+  asked the upright ones face at the end, over the domains. Peer in the same run: their keyed
+  versions (benchmarks/keyed/: the same poses as keys, the legs held where the keys put them) at
+  the defaults.
 * library: every library movement but NOT_STANDING, as the postures (N humanoids, ``stand`` 1 s,
   the movement at its defaults, ``stand`` 2 s): the share upright at the end with no condition
   failed. No peer: the keyed versions are the postures'.
@@ -82,6 +85,7 @@ from warpanim.motions import library
 from warpanim.motions.gait import G, SHIFT
 from warpanim.motions.legs import segments
 from warpanim.motions.walk import SETTLE
+from warpanim.rotations import heading
 from warpanim.scheduler import DONE, ENDED
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
@@ -306,8 +310,8 @@ def jump(n, dev, before, twice, balance=True, comp=None, seed=2):
     return upright(sim) & (np.asarray(sched.status) == DONE), (air >= 0.05 * (1 + twice)) & (top - z0 >= 0.03)
 
 
-POSTURES = ("squat", "bow", "weight_shift", "greet", "step_left", "step_right")  # balanced (motions/posture.py,
-# motions/side_step.py; greet's bow is one)
+POSTURES = ("squat", "bow", "weight_shift", "greet", "step_left", "step_right", "turn")  # balanced
+# (motions/posture.py, motions/side_step.py, motions/turn.py; greet's bow is one)
 NOT_STANDING = ("stand", "sit_down", "stand_up", "sit_stand_walk", "collapse", "go_limp")  # the library section
 # leaves these out: stand is the stance section's, the seat movements the seat section's; the others end on the
 # ground by design
@@ -315,11 +319,12 @@ KEYED = pathlib.Path(__file__).with_name("keyed")  # their keyed versions, the p
 GAINS = ("kp", "kd")  # the balance law's, left at their defaults in the draws
 
 
-def posture(n, dev, name, draw, keyed=False, comp=None, seed=3):
+def posture(n, dev, name, draw, keyed=False, comp=None, seed=3, keep=None):
     """Whether each of n humanoids (body scale U(0.85, 1.15) from the seed) is upright with no
     condition failed after 1 s of stand, the movement ``name`` (keyed: its keyed version in KEYED)
     and 2 s of stand; its parameters at their defaults, or (draw) each but GAINS uniform over its
-    domain; and whether its time was in the lowest third of its domain [n] (None at the defaults)."""
+    domain; and whether its time was in the lowest third of its domain [n] (None at the defaults).
+    ``keep`` (a dict), if given, gets the simulation ("sim") and the parameters ("params")."""
     lib, rng = library(), np.random.default_rng(seed)
     ch = wa.load_character("humanoid").with_variants(body_scale=rng.uniform(0.85, 1.15, n))
     sim = wa.Simulation(ch, n, device=dev, outcomes=comp is not None, contact=CONTACT)
@@ -332,6 +337,8 @@ def posture(n, dev, name, draw, keyed=False, comp=None, seed=3):
     sched.run()
     if comp is not None:
         comp.see(sim)
+    if keep is not None:
+        keep.update(sim=sim, params=params)
     fast = None
     if draw:
         lo, hi = m.param_dict["time"].domain
@@ -495,13 +502,23 @@ def main(argv=None):
             if name == "greet":  # a compound: its parts' parameters are its own; no keyed version
                 row += "| | |"
             else:
-                drawn, fast = posture(n, dev, name, True, comp=comp)
+                run = {}
+                drawn, fast = posture(n, dev, name, True, comp=comp, keep=run)
                 peer, _ = posture(n, dev, name, False, keyed=True)
                 fast = drawn[fast]
                 row += (f"{100 * drawn.mean():.1f} % | {100 * fast.mean():.1f} % of {len(fast)} | "
                         f"{100 * peer.mean():.1f} % |")
+                if name == "turn":  # how far round the upright ones face, against the angle asked
+                    miss = heading(run["sim"].q[:, 3:7]) - run["params"]["turn.angle"]
+                    miss = np.abs((miss + np.pi) % (2 * np.pi) - np.pi)[drawn]
+                    turned = (f"`turn` over its domains: the upright ones face the angle asked within "
+                              f"{np.mean(miss):.3f} rad on average, {np.percentile(miss, 95):.3f} rad for 95 %, "
+                              f"{miss.max():.3f} rad at most.")
             lines.append(row)
             print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+        if "turn" in args.postures.split(","):
+            lines += ["", turned]
+            print(turned, flush=True)
     if "library" in only:
         lines += ["", f"Every library movement but {', '.join(NOT_STANDING)} (`stand` is the stance above), {n:,} "
                   "humanoids of body scale U(0.85, 1.15), `stand` 1 s, the movement at its defaults, `stand` 2 s: "

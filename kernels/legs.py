@@ -56,6 +56,23 @@ def leg_ik_up(p: wp.vec3, up: wp.vec3, l1: float, l2: float, sign: float, reach:
 
 
 @wp.func
+def leg_ik_turned(p: wp.vec3, turn: float, l1: float, l2: float, sign: float, reach: float):
+    """leg_ik (the foot level with the pelvis) with the foot turned by ``turn`` (rad, about the
+    pelvis' +Z, to the left) from the pelvis' heading: the angles [5] and the hip's rotation
+    (hip_rot, rad). The leg is solved in a frame turned with the foot, and the hip's three
+    angles that give the same thigh found from its orientation R_z(turn) R_y(-flex) R_x(roll) =
+    R_y(-flex') R_x(roll') R_z(rot') (the hip's joints in their order; hip_rot's axis is -Z on the
+    left, +Z on the right); below the hip the leg is as solved."""
+    c, s = wp.cos(turn), wp.sin(turn)
+    a = leg_ik(wp.vec3(c * p[0] + s * p[1], c * p[1] - s * p[0], p[2]), l1, l2, sign, reach)
+    R = wp.quat_to_matrix(wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), turn)
+                          * wp.quat_from_axis_angle(wp.vec3(0.0, 1.0, 0.0), -a[0])
+                          * wp.quat_from_axis_angle(wp.vec3(1.0, 0.0, 0.0), sign * a[1]))
+    roll = wp.asin(wp.clamp(-R[1, 2], -1.0, 1.0))
+    return vec5(-wp.atan2(R[0, 2], R[2, 2]), sign * roll, a[2], a[3], a[4]), -sign * wp.atan2(R[1, 0], R[1, 1])
+
+
+@wp.func
 def swing_leg_correction(pelvis: wp.quat, roll: float, ankle: wp.vec4, hip_z: float, place: float, l1: float,
                          l2: float, sign: float, pitch_share: float, reach: float):
     """The correction [5] (rad) of a swing leg's angles (``sign`` +1 for the left leg, -1 for the

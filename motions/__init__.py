@@ -3,7 +3,7 @@
 Each ``*.toml`` file here is a movement (warpanim/movement_file.py); compounds may name the
 others. Movements that need code (feedback from the state at every tick) are Python classes:
 ``stand`` (stand.py), ``jump`` (jump.py), ``squat``, ``bow`` and ``weight_shift`` (posture.py),
-``step_left`` and ``step_right`` (side_step.py), ``sit_down`` and ``stand_up`` (seat.py) and
+``step_left`` and ``step_right`` (side_step.py), ``turn`` (turn.py), ``sit_down`` and ``stand_up`` (seat.py) and
 ``walk`` (walk.py, on the gait plan of gait.py). ``library()`` loads them all: {name:
 movement}. ``warpanim motions list | show NAME``.
 """
@@ -25,9 +25,10 @@ def _load() -> dict:
     from .seat import SitDown, StandUp
     from .side_step import StepLeft, StepRight
     from .stand import Stand
+    from .turn import Turn
     from .walk import Walk
     out = {m.name: m for m in (Stand(), Walk(), Jump(), Squat(), Bow(), WeightShift(), StepLeft(), StepRight(),
-                               SitDown(), StandUp())}
+                               SitDown(), StandUp(), Turn())}
     files = {p: read_movement_file(p) for p in sorted(pathlib.Path(__file__).parent.glob("*.toml"))}
     humanoid = load_character("humanoid")
     for compound in (False, True):

@@ -4,9 +4,11 @@ Each leg is hip_flex (about -Y), hip_abd (about +X on the left, -X on the right)
 (about +Y) and ankle_flex (about -Y), ankle_inv (about -X on the left, +X on the right), with
 hip_rot and knee_rot at 0; the thigh and the shin are straight segments of lengths l1 (hip to
 knee) and l2 (knee to ankle), taken per variant from the character's body offsets.
-``leg_ik`` solves that chain in closed form, vectorised over instances; kernels/legs.py has it in
-Warp, with the walk's swing-leg correction (``swing_correction`` runs that over instances; the
-walk's keys kernel, kernels/walk.py, calls it for each swing leg at every tick).
+``leg_ik`` solves that chain in closed form, vectorised over instances, and ``leg_ik_turned``
+with the foot turned from the pelvis' heading (hip_rot about -Z on the left, +Z on the right);
+kernels/legs.py has both in Warp, with the walk's swing-leg correction (``swing_correction`` runs
+that over instances; the walk's keys kernel, kernels/walk.py, calls it for each swing leg at every
+tick).
 """
 
 from __future__ import annotations
@@ -48,6 +50,23 @@ def leg_ik(X, Y, Z, l1, l2, side, up=(0.0, 0.0, 1.0)):
                   sk * up_thigh[..., 0] + ck * up_thigh[..., 2]], -1)  # R_y(knee)^T
     sign = SIDE_SIGN[side]
     return flex, sign * roll, knee, -np.arctan2(u[..., 0], u[..., 2]), sign * np.arcsin(np.clip(u[..., 1], -1, 1))
+
+
+def leg_ik_turned(X, Y, Z, turn, l1, l2, side):
+    """leg_ik (the foot level with the pelvis) with the foot turned by ``turn`` [n] (rad, about the
+    pelvis' +Z, to the left) from the pelvis' heading: the five angles [n] and hip_rot [n]. The leg
+    is solved in a frame turned with the foot; the hip's three angles that give the same thigh come
+    from its orientation R_z(turn) R_y(-flex) R_x(roll) = R_y(-flex') R_x(roll') R_z(rot') (the
+    hip's joints in their order, hip_rot's sign as its axis); below the hip the leg is as solved."""
+    c, s = np.cos(turn), np.sin(turn)
+    flex, abd, knee, ankle_flex, ankle_inv = leg_ik(c * X + s * Y, c * Y - s * X, Z, l1, l2, side)
+    sign = SIDE_SIGN[side]
+    ca, sa, cb, sb = np.cos(-flex), np.sin(-flex), np.cos(sign * abd), np.sin(sign * abd)
+    # the entries of R_z(turn) R_y(-flex) R_x(roll) that the decomposition needs
+    r02, r22, r12 = c * sa * cb + s * sb, ca * cb, s * sa * cb - c * sb
+    r10, r11 = s * ca, s * sa * sb + c * cb
+    return (-np.arctan2(r02, r22), sign * np.arcsin(np.clip(-r12, -1, 1)), knee, ankle_flex, ankle_inv,
+            -sign * np.arctan2(r10, r11))
 
 
 def segments(ch, var):

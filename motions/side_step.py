@@ -61,13 +61,23 @@ TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in t
 SWING = 0.12, 0.34  # each swing (parts 2 and 4) takes this share of time, at most this long (s)
 
 
-def part_ends(time):
-    """When parts 1 to 4 of a step of ``time`` [n] s end [n, 4] (s; the module's docstring)."""
+def part_ends(time, swing=SWING):
+    """When parts 1 to 4 of a step of ``time`` [n] s end [n, 4] (s; the module's docstring), each
+    swing taking ``swing`` (share of the time, at most s)."""
     time = np.asarray(time, float)
-    swing = np.minimum(SWING[0] * time, SWING[1])
+    swing = np.minimum(swing[0] * time, swing[1])
     rest = (time - 2 * swing) / sum(TRANSFERS)
     one = TRANSFERS[0] * rest
     return np.stack([one, one + swing, one + swing + TRANSFERS[1] * rest, one + 2 * swing + TRANSFERS[1] * rest], -1)
+
+
+def swinging(t, ends, left_leads):
+    """[n, 2] (the left foot, the right): which foot swings at t [n] s into a step whose parts
+    end at ``ends`` [n, 4] s (parts 2 and 4), the left one leading where ``left_leads`` [n] (bool)."""
+    t = np.asarray(t, float)
+    leading = (t > ends[..., 0]) & (t < ends[..., 1])
+    trailing = (t > ends[..., 2]) & (t < ends[..., 3])
+    return np.stack([np.where(left_leads, leading, trailing), np.where(left_leads, trailing, leading)], -1)
 
 
 class SideStep(ElementaryMovement):
@@ -104,10 +114,7 @@ class SideStep(ElementaryMovement):
 
     def lifted(self, t, state, params):
         """[n, 2] (the left foot, the right): which foot swings now (parts 2 and 4)."""
-        t, ends = np.asarray(t, float), part_ends(params["time"])
-        leading = (t > ends[..., 0]) & (t < ends[..., 1])
-        trailing = (t > ends[..., 2]) & (t < ends[..., 3])
-        return np.stack([leading, trailing] if self.side > 0 else [trailing, leading], 1)
+        return swinging(t, part_ends(params["time"]), self.side > 0)
 
 
 class StepLeft(SideStep):

@@ -254,6 +254,59 @@ def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
             np.testing.assert_allclose(up, [0, 0, 1], atol=1e-9)
 
 
+def test_leg_ik_turned_puts_the_ankle_where_asked_and_turns_the_foot_by_mujocos_kinematics(ch):
+    """motions/legs.py's leg with the foot turned: for targets over the reach, both sides, turns
+    over the hips' range, MuJoCo's mj_kinematics (the pelvis upright) puts the ankle at the target
+    from the hip (beyond the reach, REACH along its direction), the foot level and facing the
+    turn, plus the small yaw leg_ik's own level foot has for the target turned back (all to 1e-9); kernels/legs.py's float32 twin gives the same
+    angles within 2e-5 rad."""
+    import mujoco
+    from warpanim.kernels.legs import leg_ik_turned as leg_ik_turned_wp
+    from warpanim.motions.legs import JOINTS, REACH, leg_ik, leg_ik_turned, segments
+    from warpanim.rotations import heading
+    m = ch.mj_model
+    d = mujoco.MjData(m)
+    l1, l2, _ = segments(ch, np.zeros(1, int))
+    rng = np.random.default_rng(4)
+    adr = lambda name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]]  # noqa: E731
+    n = 40
+    t = np.stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.15, 0.15, n), -rng.uniform(0.6, 0.85, n)], 1)
+    turn = rng.uniform(-0.75, 0.75, n)
+
+    @wp.kernel
+    def solve(p: wp.array(dtype=wp.vec3), turn: wp.array(dtype=float), l1: float, l2: float, sign: float,
+              out: wp.array2d(dtype=float)):
+        i = wp.tid()
+        a, rot = leg_ik_turned_wp(p[i], turn[i], l1, l2, sign, REACH)
+        for c in range(5):
+            out[i, c] = a[c]
+        out[i, 5] = rot
+
+    for side in "lr":
+        angles = np.stack(leg_ik_turned(*t.T, turn, l1, l2, side), 1)
+        out = wp.zeros((n, 6), dtype=float, device="cpu")
+        wp.launch(solve, dim=n, device="cpu", inputs=[wp.array(t.astype(np.float32), dtype=wp.vec3, device="cpu"),
+                  wp.array(turn.astype(np.float32), dtype=float, device="cpu"), float(l1[0]), float(l2[0]),
+                  1.0 if side == "l" else -1.0], outputs=[out])
+        np.testing.assert_allclose(out.numpy(), angles, rtol=0, atol=2e-5)
+        c, s = np.cos(turn), np.sin(turn)
+        back = np.stack(leg_ik(c * t[:, 0] + s * t[:, 1], c * t[:, 1] - s * t[:, 0], t[:, 2], l1, l2, side), 1)
+        foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"foot_{side}")
+        for i in range(n):
+            yaws = []
+            for pose in (np.append(back[i], 0.0), angles[i]):
+                d.qpos[:] = m.qpos0
+                for j, a in zip(JOINTS + ("hip_rot",), pose):
+                    d.qpos[adr(f"{j}_{side}")] = a
+                mujoco.mj_kinematics(m, d)
+                yaws.append(heading(d.xquat[foot]))
+            hip = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"thigh_{side}")]
+            want = t[i] * min(1.0, REACH * (l1 + l2)[0] / np.linalg.norm(t[i]))  # beyond the reach: REACH
+            np.testing.assert_allclose(d.xpos[foot] - hip, want, atol=1e-9)
+            np.testing.assert_allclose(d.xmat[foot].reshape(3, 3)[:, 2], [0, 0, 1], atol=1e-9)
+            np.testing.assert_allclose(yaws[1], turn[i] + yaws[0], atol=1e-9)
+
+
 def test_swing_correction_puts_the_ankle_where_asked_in_the_world_by_mujocos_kinematics(ch, device):
     """The walk's swing-leg correction (kernels/legs.py, float32 on the device): for a pelvis
     tilted by roll and pitch, the planned angles (legs.py's leg_ik, float64) plus the correction
@@ -447,6 +500,82 @@ def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_
         [lead_swings, trail_swings] if side > 0 else [trail_swings, lead_swings], 1))
 
 
+def test_the_turns_keys_kernel_keys_it_as_the_float64_balance_law_and_turned_leg_ik_do(lib, ch):
+    """turn's keys, made in a Warp kernel (kernels/turn.py, float32), are those of the float64
+    numpy balance law and turned leg IK (motions/stand.py, motions/legs.py: leg_ik_turned) for
+    the five parts of motions/turn.py's docstring, for perturbed, moving humanoids of body scales
+    0.85 to 1.15, turning either way, anywhere in the turn, at every key time: the pelvis turned
+    half the angle over part 3 and half over part 5, each swing foot going from where it stood
+    (kept from the first tick) turned about the ankles' middle there, and turning as much: within
+    5e-5 rad; the foot that swings is the one lifted."""
+    from warpanim.dynamics import centre_of_mass_velocity, forward_kinematics
+    from warpanim.motions.jump import LEADS
+    from warpanim.motions.legs import JOINTS, REACH, leg_ik_turned, segments
+    from warpanim.motions.side_step import part_ends
+    from warpanim.motions.stand import balanced_pelvis
+    from warpanim.motions.turn import SWING
+    from warpanim.rotations import heading
+    m, n = lib["turn"], 16
+    rng = np.random.default_rng(8)
+    crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
+    params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
+    sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
+    q0, qd0 = _moving(crowd, rng)
+    memo = sim_state(np.zeros(n), q0, qd0)
+    m.keys(np.zeros(n), memo, params)  # the first tick: the feet's and the pelvis' places kept
+    q, qd = _moving(crowd, rng)
+    q[:, :2] += rng.normal(0.0, 0.05, (n, 2))  # the body moved since the turn began
+    t = rng.uniform(0.0, 1.0, n) * params["time"]
+    state = sim_state(t, q, qd)
+    state.memo = memo.memo
+    keys = m.keys(t, state, params)
+    var = np.arange(n)
+    x0, x = forward_kinematics(crowd, q0).astype(float), forward_kinematics(crowd, q).astype(float)
+    feet = [crowd.body_names.index(f"foot_{s}") for s in "lr"]
+    start, start_yaw = x0[:, feet, :2], heading(x0[:, feet, 3:])
+    about, h0 = start.mean(1), heading(q0[:, 3:7])
+    l1, l2, hip_y = segments(crowd, var)
+    v = centre_of_mass_velocity(crowd, q, qd)
+    T, angle, share = params["time"], params["angle"], params["share"]
+    side = np.where(angle >= 0, 1.0, -1.0)
+    ramp = lambda u, a, b: _smooth((u - a) / (b - a))  # noqa: E731
+    a, b, c, d = part_ends(T, SWING).T
+    np.testing.assert_allclose(b - a, np.minimum(0.25 * T, 0.6))  # as documented
+    depth = REACH * (l1 + l2)
+    low = depth - np.sqrt(depth ** 2 - (hip_y * share) ** 2)
+    for k, lead in enumerate(LEADS):
+        u = t + lead
+        h = h0 + 0.5 * angle * (ramp(u, b, c) + ramp(u, d, T))
+        toward = side * share * (2 * ramp(u, b, c) - ramp(u, 0, a) - ramp(u, d, T))
+        pelvis = balanced_pelvis(crowd, x, v, var, params["kp"], params["kd"], toward=toward)
+        fwd, left = np.stack([np.cos(h), np.sin(h)], 1), np.stack([-np.sin(h), np.cos(h)], 1)
+        for j, s in enumerate("lr"):
+            u0, u1 = np.where((angle >= 0) == (j == 0), a, c), np.where((angle >= 0) == (j == 0), b, d)
+            swinging = (u > u0) & (u < u1)
+            turn = angle * ramp(u, u0, u1)
+            rel = start[:, j] - about
+            turned = about + np.stack([np.cos(turn) * rel[:, 0] - np.sin(turn) * rel[:, 1],
+                                       np.sin(turn) * rel[:, 0] + np.cos(turn) * rel[:, 1]], 1)
+            foot = np.where(swinging[:, None], turned, x[:, feet[j], :2])
+            facing = np.where(swinging, start_yaw[:, j] + turn, heading(x[:, feet[j], 3:]))
+            down = depth - low * (ramp(u, 0, a) - ramp(u, d, T)) - np.where(
+                swinging, params["lift"] * crowd.body_scale * np.sin(np.pi * np.clip((u - u0) / (u1 - u0), 0, 1)), 0)
+            rel = foot - (pelvis + ((1 - 2 * j) * hip_y)[:, None] * left)
+            off = (facing - h + np.pi) % (2 * np.pi) - np.pi
+            want = leg_ik_turned((rel * fwd).sum(1), (rel * left).sum(1), -down, off, l1, l2, s)
+            for joint, expect in zip(JOINTS + ("hip_rot",), want):
+                times, values = keys[f"{joint}_{s}"]
+                np.testing.assert_allclose(times[:, k], lead, rtol=1e-6)
+                np.testing.assert_allclose(values[:, k], expect, rtol=0, atol=5e-5, err_msg=f"{joint}_{s}, key {k}")
+    for dof in ("spine_flex", "spine_bend"):
+        np.testing.assert_array_equal(keys[dof][1], 0.0)
+    lead_swings, trail_swings = (t > a) & (t < b), (t > c) & (t < d)
+    assert lead_swings.any() and trail_swings.any() and (angle < 0).any() and (angle > 0).any()
+    left_leads = angle >= 0
+    np.testing.assert_array_equal(m.lifted(t, state, params), np.stack(
+        [np.where(left_leads, lead_swings, trail_swings), np.where(left_leads, trail_swings, lead_swings)], 1))
+
+
 def _jump_keys(crowd, t, q, qd, feet, left, down, params):
     """The jump's keys {dof: values [n, K]} and its records (left, down) after the tick, in
     float64 numpy: the law of motions/jump.py as it ran on the host before its kernel."""
@@ -590,6 +719,36 @@ def test_balanced_postures_and_steps_keep_standing_humanoids_up_where_their_keye
         sched.run()
         up[kind] = int(((sim.q[:, 2] > 0.75 * ch.body_scale) & (np.asarray(sched.status) == DONE)).sum())
     assert up == {kind: 4 if kind == "balanced" else 0 for kind in runs}, up
+
+
+def test_turn_turns_standing_humanoids_in_place_where_the_keyed_turn_does_not(lib, device):
+    """4 humanoids of body scale 0.85 to 1.15, set down on the ground, stand 1 s, turn by 0.5,
+    -0.5, 0.75 and -0.75 rad, stand 2 s: with the balanced turn all 4 end upright, the turn done,
+    facing the angle within 0.15 rad, their feet within 0.05 m of where they stood turned about
+    their middle; with the keyed one it replaced (benchmarks/keyed/turn.toml) none does."""
+    from warpanim.dynamics import forward_kinematics, set_down
+    from warpanim.rotations import heading
+    from warpanim.scheduler import DONE
+    angle = np.array([0.5, -0.5, 0.75, -0.75])
+    keyed = wa.load_movement(pathlib.Path(__file__).parents[1] / "benchmarks" / "keyed" / "turn.toml")
+    turned = {}
+    for kind, m in (("balanced", lib["turn"]), ("keyed", keyed)):
+        ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
+        sim = wa.Simulation(ch, 4, device=device)
+        sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((4, ch.nv)))
+        feet = [ch.body_names.index(f"foot_{s}") for s in "lr"]
+        before = forward_kinematics(ch, sim.q)[:, feet, :2]
+        sched = wa.Scheduler(sim, CompoundMovement("turning", [[lib["stand"], m, lib["stand"]]]),
+                             params={"stand.time": 1.0, "stand#2.time": 2.0, "turn.angle": angle}, tick=0.01)
+        sched.run()
+        about = before.mean(1, keepdims=True)
+        c, s, rel = np.cos(angle)[:, None], np.sin(angle)[:, None], before - about
+        want = about + np.stack([c * rel[..., 0] - s * rel[..., 1], s * rel[..., 0] + c * rel[..., 1]], -1)
+        placed = np.abs(forward_kinematics(ch, sim.q)[:, feet, :2] - want).max((1, 2)) < 0.05
+        facing = np.abs(heading(sim.q[:, 3:7]) - angle) < 0.15
+        turned[kind] = int(((sim.q[:, 2] > 0.75 * ch.body_scale) & (np.asarray(sched.status) == DONE)
+                            & facing & placed).sum())
+    assert turned == {"balanced": 4, "keyed": 0}, turned
 
 
 def _smooth(u):

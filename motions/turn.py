@@ -1,0 +1,85 @@
+"""``turn``: turning in place, a feedback movement (keys at every tick).
+
+A turn by ``angle`` rad (to the left; negative: to the right) in ``time`` s, in the five parts
+of a side step (side_step.py's ``part_ends``, each swing taking 25 % of the time, at most 0.6 s),
+balanced over the feet as ``stand`` is:
+
+1. the CoM's goal moves ``share`` of the way from between the feet onto the trailing foot (the
+   right one in a turn to the left);
+2. the leading foot lifts (``lift`` m at the top, on a sine) and is set down turned by the angle
+   about the middle of the ankles where they stood, turning as much itself;
+3. the goal moves across onto the leading foot, and the pelvis turns half the angle;
+4. the trailing foot lifts and is set down turned by the angle about that middle;
+5. the goal moves back between the feet, and the pelvis turns the other half.
+
+The pelvis turns (a smoothstep in each of parts 3 and 5) while both feet are down, so that no
+single foot has to hold the turn by friction. The legs are posed in closed form for it
+(stand.py's balance law; the hips lowered as a side step of no width lowers them), each foot
+level and facing its own heading through its hip's three angles (kernels/legs.py:
+``leg_ik_turned``): the stance foot's as it stands, the swing foot's as it turns. At the end the
+feet and the pelvis face the angle further round, the feet where they stood turned about their
+middle. The hips' rotation range (45 deg) bounds the angle: the leading foot is turned the whole
+angle from the pelvis before the pelvis follows.
+
+Swings of side_step.py's length (12 % of the time, at most 0.34 s) turned the swing foot so fast
+that it landed turned further than asked, and the stance foot slipped round: 64 humanoids turned
+by 0.5 rad ended facing 0.14 rad (sd 0.11) further round; with these, -0.003 rad (sd 0.04; CPU;
+docs/motions.md). It replaces a keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight
+never shifted), after which 41.6 % of 1,024 humanoids stood (benchmarks/capability.py --only
+library, H100); the keyed version is benchmarks/keyed/turn.toml, the peer in capability.py's
+postures section. The keys are made in one Warp kernel on the simulation's device
+(kernels/turn.py, float32); tests/test_library.py checks them against the same law in float64
+numpy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from warpanim._warp import device_array
+from warpanim.conditions import All, Elapsed, Support
+from warpanim.kernels.turn import turn_keys_kernel
+from warpanim.movement import ElementaryMovement
+from warpanim.params import Param
+
+from .legs import columns
+from .posture import balance, balanced_keys
+from .side_step import part_ends, swinging
+from .stand import HIP_ROT, LEGS
+
+SWING = 0.25, 0.6  # each swing takes this share of time, at most this long (s): side_step.py's 0.12 and 0.34 s
+# turned the swing foot too fast; it landed turned 0.15 rad too far on average (docs/motions.md)
+
+
+class Turn(ElementaryMovement):
+    """Turning in place (the module's docstring)."""
+
+    name = "turn"
+    doc = ("Turn in place by `angle` (positive: to the left) in `time` s, balanced: the weight onto the trailing "
+           "foot, the leading foot set down turned, the weight onto it, the trailing foot turned after it.")
+    dofs = LEGS + ("spine_flex", "spine_bend") + HIP_ROT
+    swing = ("left_foot", "right_foot")
+    params = (Param("angle", "float", (-0.75, 0.75), 0.5, "rad", "heading change, to the left (negative: to the "
+                    "right), within the hips' rotation range (chain turns for more)"),
+              Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the whole turn"),
+              Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share of "
+                    "the way from between the feet to its middle"),
+              Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body scale 1)"),
+              *balance(0.5))
+    initial = Support("feet")
+    intermediate = Support("body", present=False)
+    final = All(Support("feet"), Elapsed(at_least=1.0, relative=True))
+    feedback = True
+
+    def duration(self, params):
+        return np.asarray(params["time"], float)
+
+    def keys(self, t, state, params):
+        p = columns([params[k] for k in ("angle", "time", "share", "lift", "kp", "kd")]
+                    + list(np.moveaxis(part_ends(params["time"], SWING), -1, 0)), len(state.rows))
+        return balanced_keys(turn_keys_kernel, self.dofs, t, state, p, lambda dev: [
+            device_array(state.rows, dev, int), state.on_device("start", (3, 3), float)])
+
+    def lifted(self, t, state, params):
+        """[n, 2] (the left foot, the right): which foot swings now (parts 2 and 4)."""
+        return swinging(t, part_ends(params["time"], SWING), np.asarray(params["angle"], float) >= 0)
