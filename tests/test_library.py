@@ -751,6 +751,28 @@ def test_turn_turns_standing_humanoids_in_place_where_the_keyed_turn_does_not(li
     assert turned == {"balanced": 4, "keyed": 0}, turned
 
 
+def test_walk_and_wave_keeps_the_walkers_up_with_the_arm_raised_overhead(lib, device):
+    """4 humanoids of body scale 0.85 to 1.15, set down on the ground: walk_and_wave (six steps of
+    walk_steps, the wave starting 2 s after the walk) ends with all 4 upright, done, at least
+    1.4 m further on (six steps of 0.3 m, the last closing), the right arm raised overhead
+    (shoulder_abd_r past 2 rad) while they walk. (With the wave 0.55 s after the walk, as
+    before, 2 of the 4 fell.)"""
+    from warpanim.dynamics import set_down
+    from warpanim.scheduler import DONE
+    ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
+    sim = wa.Simulation(ch, 4, device=device)
+    sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((4, ch.nv)))
+    sched = wa.Scheduler(sim, lib["walk_and_wave"], tick=0.01)
+    abd = ch.jnt_qposadr[ch.dof_jnt[ch.dof_index("shoulder_abd_r")]]
+    raised, x0 = np.zeros(4, bool), sim.q[:, 0].copy()
+    while sched.running.any():
+        sched.run(duration=0.1)
+        walking = sim.q[:, 0] - x0 < 1.0  # still on its way (of about 1.5 m)
+        raised |= walking & (sim.q[:, abd] > 2.0)
+    assert np.all((sim.q[:, 2] > 0.75 * ch.body_scale) & (np.asarray(sched.status) == DONE))
+    assert np.all(sim.q[:, 0] - x0 > 1.4) and raised.all()
+
+
 def _smooth(u):
     u = np.clip(u, 0.0, 1.0)
     return u * u * (3 - 2 * u)
