@@ -5,7 +5,8 @@
         [--sigma 0.02,0.05] [--forces 0,25,50,100,200,350,500,700] [--postures squat,bow,...] [--no-peer]
         (parts of the runs, as for a device call each; on an H200 the stance at one sigma took 141 to 216 s,
         the walk without its peer 351 s, the pushes at four forces 106 to 148 s, the jumps 310 s, the postures
-        211 s and the side steps 54 s; on an H100 the walk with its peer 399 s, the seat 138 s)
+        211 s and the side steps 54 s; on an H100 the walk with its peer 399 s, the seat 138 s, the turn and the
+        library 258 s)
         [--explicit-contact]  (the contact's normal damping explicit: ContactParams.implicit_damping off, as before 2026-12-18)
 
 * stance: N humanoids, every joint DOF perturbed by N(0, sigma) rad at rest for each sigma of

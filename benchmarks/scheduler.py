@@ -1,7 +1,7 @@
 """What the scheduler costs: host time of a crowd changing movement, or walking with feedback.
 
     python benchmarks/scheduler.py [--device cuda:0] [--sizes 1024,8192] [--ticks 0.005,0.01,0.02]
-        [--movement arms|walk|stand|jump|squat|step_left]
+        [--movement arms|walk|stand|jump|squat|step_left|turn]
 
 * arms (the default): the built-in humanoid raises and lowers its arms in turn, 8 movements in
   sequence, each lasting 0.4-0.6 s (a different duration per instance, so that transitions
@@ -14,9 +14,9 @@
 * jump: capability.py's jumping crowd (body scale U(0.85, 1.15), its seed, set down on the
   ground at rest), the library's ``jump`` at its defaults (about 2 s), then ``stand``: both
   recompute their keys from the state at every tick.
-* squat, step_left: the jumping crowd's start, the library's ``squat`` (2.5 s) or ``step_left``
-  (2.8 s) at its defaults, then ``stand`` (motions/posture.py, motions/side_step.py: keys from
-  the state at every tick, in one kernel each).
+* squat, step_left, turn: the jumping crowd's start, the library's ``squat`` (2.5 s),
+  ``step_left`` or ``turn`` (2.8 s each) at its defaults, then ``stand`` (motions/posture.py,
+  motions/side_step.py, motions/turn.py: keys from the state at every tick, in one kernel each).
 Measured: the wall time of ``Scheduler.run`` for 4 s of simulated time, and the wall time of
 the simulation's steps within it (synchronised after each chunk); the host's share is the
 rest over the scheduler's wall time. There is no peer: neither MuJoCo nor MuJoCo Warp schedules
@@ -44,7 +44,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from report import report  # noqa: E402
 
 DURATION = 4.0
-FEEDBACK_THEN_STAND = ("jump", "squat", "step_left")  # the library's, then stand
+FEEDBACK_THEN_STAND = ("jump", "squat", "step_left", "turn")  # the library's, then stand
 
 
 class Arms(wa.ElementaryMovement):

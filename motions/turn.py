@@ -24,12 +24,16 @@ angle from the pelvis before the pelvis follows.
 Swings of side_step.py's length (12 % of the time, at most 0.34 s) turned the swing foot so fast
 that it landed turned further than asked, and the stance foot slipped round: 64 humanoids turned
 by 0.5 rad ended facing 0.14 rad (sd 0.11) further round; with these, -0.003 rad (sd 0.04; CPU;
-docs/motions.md). It replaces a keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight
-never shifted), after which 41.6 % of 1,024 humanoids stood (benchmarks/capability.py --only
-library, H100); the keyed version is benchmarks/keyed/turn.toml, the peer in capability.py's
-postures section. The keys are made in one Warp kernel on the simulation's device
-(kernels/turn.py, float32); tests/test_library.py checks them against the same law in float64
-numpy.
+docs/motions.md). Of 1,024 humanoids of body scale 0.85 to 1.15 (H100, `stand` 1 s before and 2 s
+after), 100 % stand at the defaults and 99.7 % over the domains, facing the angle asked within
+0.041 rad on average (benchmarks/capability.py --only postures --postures turn). It replaces a
+keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight never shifted), after which 41.6 %
+stood; the keyed version is benchmarks/keyed/turn.toml, the peer in capability.py's postures
+section. From rest, with no ``stand`` before, 38 of 8,192 small bodies fell (the stance foot spun
+round in the last part). At 8,192 humanoids its keys cost the host 8.2 ms per tick of 10 ms
+(H100; benchmarks/scheduler.py --movement turn; the jump's 3.2 ms in the same call). The keys are
+made in one Warp kernel on the simulation's device (kernels/turn.py, float32);
+tests/test_library.py checks them against the same law in float64 numpy.
 """
 
 from __future__ import annotations
