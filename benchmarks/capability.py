@@ -44,8 +44,8 @@
   motions/turn.py), then ``stand`` 2 s: the share
   upright at the end with no condition failed, at the defaults and with every parameter but the
   balance's gains drawn uniformly over its domain (and of those, the draws with their time in the
-  lowest third of its domain); and ``turn`` (balanced, motions/turn.py): how far from the angle
-  asked the upright ones face at the end, over the domains. Peer in the same run: their keyed
+  lowest third of its domain); for ``turn``, also how far from the angle asked the upright ones
+  face at the end, over the domains. Peer in the same run: their keyed
   versions (benchmarks/keyed/: the same poses as keys, the legs held where the keys put them) at
   the defaults.
 * library: every library movement but NOT_STANDING, as the postures (N humanoids, ``stand`` 1 s,

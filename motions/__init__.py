@@ -3,9 +3,9 @@
 Each ``*.toml`` file here is a movement (warpanim/movement_file.py); compounds may name the
 others. Movements that need code (feedback from the state at every tick) are Python classes:
 ``stand`` (stand.py), ``jump`` (jump.py), ``squat``, ``bow`` and ``weight_shift`` (posture.py),
-``step_left`` and ``step_right`` (side_step.py), ``turn`` (turn.py), ``sit_down`` and ``stand_up`` (seat.py) and
-``walk`` (walk.py, on the gait plan of gait.py). ``library()`` loads them all: {name:
-movement}. ``warpanim motions list | show NAME``.
+``step_left`` and ``step_right`` (side_step.py), ``turn`` (turn.py), ``sit_down`` and
+``stand_up`` (seat.py) and ``walk`` (walk.py, on the gait plan of gait.py). ``library()`` loads
+them all: {name: movement}. ``warpanim motions list | show NAME``.
 """
 
 from __future__ import annotations

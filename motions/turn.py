@@ -30,7 +30,9 @@ after), 100 % stand at the defaults and 99.7 % over the domains, facing the angl
 keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight never shifted), after which 41.6 %
 stood; the keyed version is benchmarks/keyed/turn.toml, the peer in capability.py's postures
 section. From rest, with no ``stand`` before, 38 of 8,192 small bodies fell (the stance foot spun
-round in the last part). At 8,192 humanoids its keys cost the host 8.2 ms per tick of 10 ms
+round in the last part). Part 5 is too short for the CoM to arrive between the feet (5.7 cm off at
+the end), and a walk started soon after mostly falls (docs/motions.md, "Walking after a turn or a
+side step fails"; not fixed). At 8,192 humanoids its keys cost the host 8.2 ms per tick of 10 ms
 (H100; benchmarks/scheduler.py --movement turn; the jump's 3.2 ms in the same call). The keys are
 made in one Warp kernel on the simulation's device (kernels/turn.py, float32);
 tests/test_library.py checks them against the same law in float64 numpy.

@@ -430,6 +430,23 @@ def test_a_postures_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do
             np.testing.assert_allclose(values[:, k], expect, rtol=0, atol=5e-5, err_msg=f"{dof}, key {k}")
 
 
+def _first_tick_then_later(m, crowd, rng, params):
+    """Movement m's keys for crowd's perturbed, moving humanoids at t [n] s into it (uniform over
+    its ``time``), its records kept from a first tick at t = 0 in other poses, the body moved
+    since: (keys, state, t, (q at the first tick, q, qd))."""
+    n = crowd.num_variants
+    sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
+    q0, qd0 = _moving(crowd, rng)
+    memo = sim_state(np.zeros(n), q0, qd0)
+    m.keys(np.zeros(n), memo, params)  # the first tick: what the movement keeps of where it began
+    q, qd = _moving(crowd, rng)
+    q[:, :2] += rng.normal(0.0, 0.05, (n, 2))  # the body moved since
+    t = rng.uniform(0.0, 1.0, n) * params["time"]
+    state = sim_state(t, q, qd)
+    state.memo = memo.memo
+    return m.keys(t, state, params), state, t, (q0, q, qd)
+
+
 @pytest.mark.parametrize("name", ["step_left", "step_right"])
 def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do(lib, ch, name):
     """step_left's and step_right's keys, made in a Warp kernel (kernels/side_step.py, float32),
@@ -448,16 +465,7 @@ def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_
     rng = np.random.default_rng(6)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
-    q0, qd0 = _moving(crowd, rng)
-    sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
-    memo = sim_state(np.zeros(n), q0, qd0)
-    m.keys(np.zeros(n), memo, params)  # the first tick: the feet's places kept
-    q, qd = _moving(crowd, rng)
-    q[:, :2] += rng.normal(0.0, 0.05, (n, 2))  # the body moved since the step began
-    t = rng.uniform(0.0, 1.0, n) * params["time"]
-    state = sim_state(t, q, qd)
-    state.memo = memo.memo
-    keys = m.keys(t, state, params)
+    keys, state, t, (q0, q, qd) = _first_tick_then_later(m, crowd, rng, params)
     var = np.arange(n)
     x0, x = forward_kinematics(crowd, q0).astype(float), forward_kinematics(crowd, q).astype(float)
     start = np.stack([x0[:, crowd.body_names.index(f"foot_{s}"), :2] for s in "lr"], 1)
@@ -519,16 +527,7 @@ def test_the_turns_keys_kernel_keys_it_as_the_float64_balance_law_and_turned_leg
     rng = np.random.default_rng(8)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
-    sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
-    q0, qd0 = _moving(crowd, rng)
-    memo = sim_state(np.zeros(n), q0, qd0)
-    m.keys(np.zeros(n), memo, params)  # the first tick: the feet's and the pelvis' places kept
-    q, qd = _moving(crowd, rng)
-    q[:, :2] += rng.normal(0.0, 0.05, (n, 2))  # the body moved since the turn began
-    t = rng.uniform(0.0, 1.0, n) * params["time"]
-    state = sim_state(t, q, qd)
-    state.memo = memo.memo
-    keys = m.keys(t, state, params)
+    keys, state, t, (q0, q, qd) = _first_tick_then_later(m, crowd, rng, params)
     var = np.arange(n)
     x0, x = forward_kinematics(crowd, q0).astype(float), forward_kinematics(crowd, q).astype(float)
     feet = [crowd.body_names.index(f"foot_{s}") for s in "lr"]
