@@ -9,8 +9,9 @@ Simulation.upload_keys packs keys, for the spline fit on the device.
 Angles in rad, lengths in m, times in s. Plan tables (``WalkPlans``, for P plans on a grid of
 ``dt`` s, G points): the plan's poses Q [P, G, C] of the walk's C = len(walk.DOFS) planned
 DOFs; ankle [P, G, 2, 4] the planned ankles (X, Y, Z from the hip of an upright pelvis, and the
-height above the ground); the CoM's sideways velocity vy [P, G] (m/s) and forward progress cx
-[P, G] (m); and per plan its start t0, step time T, single support Tss (s), steps N, grid
+height above the ground); the CoM's sideways velocity vy [P, G] (m/s), forward progress cx
+[P, G] (m) and sideways place from the right ankle's place at the start shift [P, G] (m, what
+the weight shift before the first step follows); and per plan its start t0, step time T, single support Tss (s), steps N, grid
 points glen, half (a step's length) and foot0 (the feet's middle ahead of the CoM at the
 start), all at body scale 1. Per instance (``Walkers``, by instance number R: the scheduler's
 rows) what the walk's start fixed and what its ticks change. Legs: 0 left, 1 right.
@@ -33,6 +34,7 @@ class WalkPlans:
     ankle: wp.array4d(dtype=float)  # [P, G, 2, 4] m
     vy: wp.array2d(dtype=float)  # [P, G] m/s
     cx: wp.array2d(dtype=float)  # [P, G] m
+    shift: wp.array2d(dtype=float)  # [P, G] m
     t0: wp.array(dtype=float)  # [P] s
     T: wp.array(dtype=float)  # [P] s
     Tss: wp.array(dtype=float)  # [P] s
@@ -81,6 +83,8 @@ class WalkLaws:
     heading_max: float  # rad
     swing_ramp: float  # share of the single support
     swing_hold: float  # s
+    shift_kp: float  # over the weight shift: the pelvis moved by -shift_kp times the CoM's place error
+    shift_kd: float  # s, and by -shift_kd times its sideways velocity error
     foot_l: int  # body numbers (x's second axis)
     foot_r: int
     thigh_l: int
@@ -242,7 +246,11 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     tick.u[i] = u
     # lateral balance and foot placement, from the CoM's sideways velocity off the plan's (m/s)
     drift = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side) - ts * P.vy[r, grid_point(P, r, pt)]
-    tick.lean[i] = -w.kd[R] * drift / (w.l1[R] + w.l2[R])
+    lean = w.kd[R] * drift
+    if k < 0:  # the weight shift before the first step: the CoM's place from the right foot, against the plan's
+        right = wp.vec2(x[i, laws.foot_r, 0], x[i, laws.foot_r, 1])
+        lean = laws.shift_kp * (wp.dot(c - right, side) - s * P.shift[r, grid_point(P, r, pt)]) + laws.shift_kd * drift
+    tick.lean[i] = -lean / (w.l1[R] + w.l2[R])
     beyond = wp.sign(drift) * wp.max(wp.abs(drift) - laws.recover_from, 0.0)
     place = (w.kf[R] * drift + w.recover[R] * beyond) * u
     outward = float(-1.0)  # the swing foot's outward side, along ``side``
@@ -304,7 +312,7 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
         sign = 1.0 - 2.0 * float(j)
         stance = walking == 1 and swing != j  # both legs in double support
         lean = float(0.0)
-        if stance:
+        if swing != j:  # a stance leg, or either before the first step
             lean = sign * tick.lean[i]
         abd = lean
         if swing == 1 - j:

@@ -59,6 +59,8 @@ from .stand import HIP_ROT, LEGS
 
 TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in these proportions
 SWING = 0.12, 0.34  # each swing (parts 2 and 4) takes this share of time, at most this long (s)
+SETTLE = Param("settle", "float", (0.0, 3.0), 1.0, "s", "then held, the CoM's goal between the feet, for it to come "
+               "to rest there")  # the side steps' and the turn's (turn.py)
 
 
 def part_ends(time, swing=SWING):
@@ -96,15 +98,16 @@ class SideStep(ElementaryMovement):
         self.doc = (f"Step `width` m to the {'left' if self.side > 0 else 'right'} in `time` s, balanced: the weight "
                     "onto the trailing foot, the leading foot out, the weight onto it, the trailing foot after it.")
         self.params = (Param("width", "float", (0.05, 0.35), 0.25, "m", "sideways distance"),
-                       Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the whole step"),
+                       Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the step's five parts"),
                        Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share "
                              "of the way from between the feet to its middle"),
                        Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body "
                              "scale 1)"),
+                       SETTLE,
                        *balance(0.5))
 
     def duration(self, params):
-        return np.asarray(params["time"], float)
+        return np.asarray(params["time"], float) + np.asarray(params["settle"], float)
 
     def keys(self, t, state, params):
         p = columns([self.side] + [params[k] for k in ("width", "time", "share", "lift", "kp", "kd")]

@@ -50,7 +50,7 @@ from warpanim.params import Param
 
 from .legs import columns
 from .posture import balance, balanced_keys
-from .side_step import part_ends, swinging
+from .side_step import SETTLE, part_ends, swinging
 from .stand import HIP_ROT, LEGS
 
 SWING = 0.25, 0.6  # each swing takes this share of time, at most this long (s): side_step.py's 0.12 and 0.34 s
@@ -67,10 +67,11 @@ class Turn(ElementaryMovement):
     swing = ("left_foot", "right_foot")
     params = (Param("angle", "float", (-0.75, 0.75), 0.5, "rad", "heading change, to the left (negative: to the "
                     "right), within the hips' rotation range (chain turns for more)"),
-              Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the whole turn"),
+              Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the turn's five parts"),
               Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share of "
                     "the way from between the feet to its middle"),
               Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body scale 1)"),
+              SETTLE,
               *balance(0.5))
     initial = Support("feet")
     intermediate = Support("body", present=False)
@@ -78,7 +79,7 @@ class Turn(ElementaryMovement):
     feedback = True
 
     def duration(self, params):
-        return np.asarray(params["time"], float)
+        return np.asarray(params["time"], float) + np.asarray(params["settle"], float)
 
     def keys(self, t, state, params):
         p = columns([params[k] for k in ("angle", "time", "share", "lift", "kp", "kd")]

@@ -29,7 +29,12 @@ as before 2026-12-24). From the rest pose the offset is 0 and nothing changes. A
 
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
-  walk frame (m/s; the damping of ``stand``'s balance law);
+  walk frame (m/s; the damping of ``stand``'s balance law). Over the weight shift before the first
+  step both legs do, by -(SHIFT_KP e + SHIFT_KD v): e the CoM's sideways place from the right
+  (first stance) foot less the plan's, v that velocity error. Without it the shift was played
+  blind and was hypersensitive to the stance it started from: with the feet 1.7 cm closer than in
+  the rest pose, 28 % of 64 walked (97 % with it), and after a turn almost none
+  (docs/motions.md, "Walking after a turn or a side step");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
@@ -136,6 +141,8 @@ CLOCK_TAU, MAX_LAG, MAX_LEAD = 0.2, 0.6, 0.15  # s: the walk's clock runs by 1 -
 # MAX_LAG behind the movement's time and MAX_LEAD ahead of it
 FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is followed this slowly
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
+SHIFT_KP, SHIFT_KD = 6.0, 0.3  # over the weight shift before the first step, the pelvis moved sideways by
+# -(SHIFT_KP e + SHIFT_KD v): e the CoM's sideways place from the right foot against the plan's (m), v as kd's (s)
 SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction ramps in
 SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for
 SWING_HOLD = 0.08  # s: once its swing ends, the correction of a leg's HELD joints decays with this time constant
@@ -157,8 +164,8 @@ TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), 
 
 class GaitPlans:
     """Plans by key, stacked for gathering: poses Q [plans, G, len(DOFS)] (rad, on the grid DT),
-    the CoM's sideways velocity vy [plans, G] (m/s) and forward progress from the start cx
-    [plans, G] (m), the ankles ankle [plans, G, 2 (left, right), 4] (m: X, Y, Z from the hip
+    the CoM's sideways velocity vy [plans, G] (m/s), forward progress from the start cx
+    [plans, G] (m) and sideways place from the right ankle at the start shift [plans, G] (m), the ankles ankle [plans, G, 2 (left, right), 4] (m: X, Y, Z from the hip
     joint, the pelvis upright facing +X, and the ankle's height above the ground), and per plan
     t0, T, Tss (s), N (steps), half (m, a step's length), foot0 (m, the feet's middle ahead of
     the CoM at the start; step k's stance foot is k half steps beyond) and len (grid points). Plans are made at body scale 1 for the gait made similar to it (Froude:
@@ -178,7 +185,7 @@ class GaitPlans:
         if self._tables is None or self._tables[0] != key:
             P = WalkPlans()
             f = lambda v, dtype=float: device_array(v, device, dtype)  # noqa: E731
-            P.Q, P.ankle, P.vy, P.cx = f(self.Q), f(self.ankle), f(self.vy), f(self.cx)
+            P.Q, P.ankle, P.vy, P.cx, P.shift = f(self.Q), f(self.ankle), f(self.vy), f(self.cx), f(self.shift)
             P.t0, P.T, P.Tss, P.half, P.foot0 = f(self.t0), f(self.T), f(self.Tss), f(self.half), f(self.foot0)
             P.N, P.glen, P.dt = f(self.N, int), f(self.len, int), DT
             self._tables = (key, P)
@@ -215,6 +222,7 @@ class GaitPlans:
                                                                         for k in range(3, 9))
             self.len = np.array([len(r[0]) for r in self.rows])
             self.ankle = np.stack([pad(r[9]) for r in self.rows])
+            self.shift = np.stack([pad(r[10]) for r in self.rows])
         return np.array([self.index[k] for k in keys], int)
 
 
@@ -239,7 +247,8 @@ def _plan_rows(unit, q0, cols, keys):
         rows.append((q[i, :g][:, cols].astype(np.float32), vy[i, :g].astype(np.float32),
                      (plan.com[i, :g, 0] - plan.com[i, 0, 0]).astype(np.float32), plan.t0, plan.T[i],
                      plan.Tss[i], plan.N[i], key[2] / 2, plan.feet[i, :2, 0].mean() - plan.com[i, 0, 0],
-                     ankle[i, :g].astype(np.float32)))
+                     ankle[i, :g].astype(np.float32),
+                     (plan.com[i, :g, 1] - plan.feet[i, 1, 1]).astype(np.float32)))
     return rows
 
 
@@ -325,7 +334,7 @@ class Walk(ElementaryMovement):
             laws = WalkLaws()
             laws.clock_tau, laws.max_lag, laws.max_lead, laws.footing_tau = CLOCK_TAU, MAX_LAG, MAX_LEAD, FOOTING_TAU
             laws.recover_from, laws.cross_max, laws.heading_max = RECOVER_FROM, CROSS_MAX, HEADING_MAX
-            laws.swing_ramp, laws.swing_hold = SWING_RAMP, SWING_HOLD
+            laws.swing_ramp, laws.swing_hold, laws.shift_kp, laws.shift_kd = SWING_RAMP, SWING_HOLD, SHIFT_KP, SHIFT_KD
             laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
             self._constants[key] = (laws, device_array(LEADS, dev), device_array(COLS, dev, int), device_array(HELD, dev))
         return self._constants[key]

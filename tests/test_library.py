@@ -430,10 +430,11 @@ def test_a_postures_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_do
             np.testing.assert_allclose(values[:, k], expect, rtol=0, atol=5e-5, err_msg=f"{dof}, key {k}")
 
 
-def _first_tick_then_later(m, crowd, rng, params):
+def _first_tick_then_later(m, crowd, rng, params, ends):
     """Movement m's keys for crowd's perturbed, moving humanoids at t [n] s into it (uniform over
-    its ``time``), its records kept from a first tick at t = 0 in other poses, the body moved
-    since: (keys, state, t, (q at the first tick, q, qd))."""
+    its ``time``, but the first two in the middle of its swings: its parts end at ``ends`` [n,
+    4]), its records kept from a first tick at t = 0 in other poses, the body moved since:
+    (keys, state, t, (q at the first tick, q, qd))."""
     n = crowd.num_variants
     sim_state = lambda t, q, qd: MovementState(crowd, q, qd, None, t, device="cpu")  # noqa: E731
     q0, qd0 = _moving(crowd, rng)
@@ -442,6 +443,7 @@ def _first_tick_then_later(m, crowd, rng, params):
     q, qd = _moving(crowd, rng)
     q[:, :2] += rng.normal(0.0, 0.05, (n, 2))  # the body moved since
     t = rng.uniform(0.0, 1.0, n) * params["time"]
+    t[0], t[1] = 0.5 * (ends[0, 0] + ends[0, 1]), 0.5 * (ends[1, 2] + ends[1, 3])  # in the first swing, the second
     state = sim_state(t, q, qd)
     state.memo = memo.memo
     return m.keys(t, state, params), state, t, (q0, q, qd)
@@ -465,7 +467,7 @@ def test_a_side_steps_keys_kernel_keys_it_as_the_float64_balance_law_and_leg_ik_
     rng = np.random.default_rng(6)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
-    keys, state, t, (q0, q, qd) = _first_tick_then_later(m, crowd, rng, params)
+    keys, state, t, (q0, q, qd) = _first_tick_then_later(m, crowd, rng, params, part_ends(params["time"]))
     var = np.arange(n)
     x0, x = forward_kinematics(crowd, q0).astype(float), forward_kinematics(crowd, q).astype(float)
     start = np.stack([x0[:, crowd.body_names.index(f"foot_{s}"), :2] for s in "lr"], 1)
@@ -527,7 +529,7 @@ def test_the_turns_keys_kernel_keys_it_as_the_float64_balance_law_and_turned_leg
     rng = np.random.default_rng(8)
     crowd = ch.with_variants(body_scale=rng.uniform(0.85, 1.15, n))
     params = {p.name: rng.uniform(*p.domain, n) for p in m.params}
-    keys, state, t, (q0, q, qd) = _first_tick_then_later(m, crowd, rng, params)
+    keys, state, t, (q0, q, qd) = _first_tick_then_later(m, crowd, rng, params, part_ends(params["time"], SWING))
     var = np.arange(n)
     x0, x = forward_kinematics(crowd, q0).astype(float), forward_kinematics(crowd, q).astype(float)
     feet = [crowd.body_names.index(f"foot_{s}") for s in "lr"]
