@@ -15,7 +15,10 @@ rest, in the proportions 18 : 40 : 18; at the default time, 2.8 s, the parts tak
    side of where it stood;
 3. the goal moves across onto the leading foot;
 4. the trailing foot lifts and is set down ``width`` m to the side of where it stood;
-5. the goal moves back between the feet.
+5. the goal moves back between the feet;
+
+and then ``settle`` s held there, for the CoM to come to rest (since 2026-12-24; a walk started
+while it still swung fell more often: docs/motions.md, "Walking after a turn or a side step").
 
 A foot that is not swinging is posed where it is, so that the legs do not push against each
 other through the ground; while a foot swings the inverse dynamics leaves its contact out

@@ -10,7 +10,10 @@ balanced over the feet as ``stand`` is:
    about the middle of the ankles where they stood, turning as much itself;
 3. the goal moves across onto the leading foot, and the pelvis turns half the angle;
 4. the trailing foot lifts and is set down turned by the angle about that middle;
-5. the goal moves back between the feet, and the pelvis turns the other half.
+5. the goal moves back between the feet, and the pelvis turns the other half;
+
+and then ``settle`` s held there, for the CoM to come to rest between the feet (a walk started
+while it still swung fell; docs/motions.md, "Walking after a turn or a side step").
 
 The pelvis turns (a smoothstep in each of parts 3 and 5) while both feet are down, so that no
 single foot has to hold the turn by friction. The legs are posed in closed form for it
@@ -26,15 +29,15 @@ that it landed turned further than asked, and the stance foot slipped round: 64 
 by 0.5 rad ended facing 0.14 rad (sd 0.11) further round; with these, -0.003 rad (sd 0.04; CPU;
 docs/motions.md). Of 1,024 humanoids of body scale 0.85 to 1.15 (H100, `stand` 1 s before and 2 s
 after), 100 % stand at the defaults and 99.7 % over the domains, facing the angle asked within
-0.041 rad on average (benchmarks/capability.py --only postures --postures turn). It replaces a
-keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight never shifted), after which 41.6 %
-stood; the keyed version is benchmarks/keyed/turn.toml, the peer in capability.py's postures
-section. From rest, with no ``stand`` before, 38 of 8,192 small bodies fell (the stance foot spun
-round in the last part). Part 5 is too short for the CoM to arrive between the feet (5.7 cm off at
-the end), and a walk started soon after mostly falls (docs/motions.md, "Walking after a turn or a
-side step fails"; not fixed). At 8,192 humanoids its keys cost the host 8.2 ms per tick of 10 ms
-(H100; benchmarks/scheduler.py --movement turn; the jump's 3.2 ms in the same call). The keys are
-made in one Warp kernel on the simulation's device (kernels/turn.py, float32);
+0.032 rad on average (0.041 before the settle; benchmarks/capability.py --only postures
+--postures turn). It replaces a keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight
+never shifted), after which 41.6 % stood; the keyed version is benchmarks/keyed/turn.toml, the
+peer in capability.py's postures section. From rest, with no ``stand`` before, 38 of 8,192 small
+bodies fell (the stance foot spun round in the last part; before the settle). With the settle,
+96.9 % of 64 walk right after a turn (CPU), against none without it and without the walk's
+weight-shift feedback. At 8,192 humanoids its keys cost the host 8.2 ms per tick of 10 ms (H100;
+benchmarks/scheduler.py --movement turn; the jump's 3.2 ms in the same call). The keys are made
+in one Warp kernel on the simulation's device (kernels/turn.py, float32);
 tests/test_library.py checks them against the same law in float64 numpy.
 """
 

@@ -752,6 +752,33 @@ def test_turn_turns_standing_humanoids_in_place_where_the_keyed_turn_does_not(li
     assert turned == {"balanced": 4, "keyed": 0}, turned
 
 
+def test_a_walk_starts_from_a_narrow_stance_and_after_a_turn(lib, device):
+    """4 humanoids of body scale 0.85 to 1.15, set down with both hips adducted by 0.01 rad (the
+    feet about 1.7 cm closer than in the rest pose), stand 1 s and walk_steps; and 4 set down in
+    the rest pose that stand 1 s, turn 0.5 rad and walk_steps: all 8 end upright and done, the
+    turned ones walked off along their new heading (within 0.3 rad of it). (Before the walk's
+    weight shift had feedback and the turn settled, 25 % of 64 walked from the narrow stance and
+    none after the turn; docs/motions.md.)"""
+    from warpanim.dynamics import set_down
+    from warpanim.scheduler import DONE
+    ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
+    adr = lambda d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]]  # noqa: E731
+    narrow = ch.rest_pose().copy()
+    for dof in ("hip_abd_l", "hip_abd_r", "ankle_inv_l", "ankle_inv_r"):
+        narrow[:, adr(dof)] -= 0.01
+    runs = {"narrow": (narrow, [lib["stand"], lib["walk_steps"]]),
+            "turned": (ch.rest_pose(), [lib["stand"], lib["turn"], lib["walk_steps"]])}
+    for name, (q0, parts) in runs.items():
+        sim = wa.Simulation(ch, 4, device=device)
+        sim.set_state(set_down(ch, q0, 5e-4), np.zeros((4, ch.nv)))
+        sched = wa.Scheduler(sim, CompoundMovement(name, [parts]), params={"stand.time": 1.0}, tick=0.01)
+        sched.run()
+        assert np.all((sim.q[:, 2] > 0.75 * ch.body_scale) & (np.asarray(sched.status) == DONE)), name
+        if name == "turned":
+            walked = np.arctan2(sim.q[:, 1], sim.q[:, 0])  # from where they stood, at the origin
+            np.testing.assert_allclose(walked, 0.5, atol=0.3)
+
+
 def test_walk_and_wave_keeps_the_walkers_up_with_the_arm_raised_overhead(lib, device):
     """4 humanoids of body scale 0.85 to 1.15, set down on the ground: walk_and_wave (six steps of
     walk_steps, the wave starting 2 s after the walk) ends with all 4 upright, done, at least
@@ -1303,6 +1330,38 @@ def test_a_swing_legs_sideways_correction_decays_after_its_swing_instead_of_vani
     assert np.abs(diff[0][1]).min() > 0.02  # hip_abd: the foot placed farther left
     held = np.isin(JOINTS, ("hip_abd", "ankle_inv"))[:, None]
     np.testing.assert_allclose(diff[1], np.where(held, diff[0] * np.exp(-0.05 / SWING_HOLD), 0.0), rtol=0, atol=1e-7)
+
+
+def test_the_walks_weight_shift_follows_the_plans_com_place_from_the_right_foot(lib, ch):
+    """Halfway through the weight shift before the first step, a body whose CoM is de m further
+    left of its right foot than another's (the spine bent sideways; the feet where they were)
+    and moves dv m/s faster to the left gets both legs' hip_abd and ankle_inv keyed as if the
+    pelvis were sent (SHIFT_KP de + SHIFT_KD dv) m back to the right: the left leg's by +x, the
+    right's by -x, x that over l1 + l2; every other key the same. (Before, the shift was played
+    from the plan with no feedback at all, and a stance 1.7 cm narrower than the rest pose's left
+    28 % of walkers up; docs/motions.md.)"""
+    from warpanim.dynamics import forward_kinematics
+    from warpanim.motions.gait import SHIFT
+    from warpanim.motions.legs import centre_of_mass, segments
+    from warpanim.motions.walk import SETTLE, SHIFT_KD, SHIFT_KP
+    walk, n = lib["walk"], 2
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    started, _ = _walk_started(walk, ch, params)
+    t = np.full(n, SETTLE + 0.5 * SHIFT)
+    q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+    q[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index("spine_bend")]]] = -0.1  # the trunk leans left
+    qd[1, 1] = 0.05  # and the whole body moves left
+    state = MovementState(ch, q, qd, None, t, memo=started.memo)
+    keys = walk.keys(t, state, params)
+    np.testing.assert_array_equal(state.kept("swing"), -1)  # before the first step
+    x = forward_kinematics(ch, q).astype(float)
+    de = np.diff(centre_of_mass(ch, x, np.zeros(n, int))[:, 1])[0]
+    assert de > 0.005
+    l1, l2, _ = segments(ch, np.zeros(1, int))
+    moved = (SHIFT_KP * de + SHIFT_KD * 0.05) / (l1 + l2)[0]
+    for dof, (_, v) in keys.items():
+        want = {"hip_abd_l": moved, "ankle_inv_l": moved, "hip_abd_r": -moved, "ankle_inv_r": -moved}.get(dof, 0.0)
+        np.testing.assert_allclose(v[1] - v[0], want, rtol=1e-4, atol=2e-6, err_msg=dof)
 
 
 def test_the_walks_stance_hip_gives_way_to_sway_times_the_pelvis_roll_in_single_support(lib, ch):
