@@ -25,7 +25,8 @@ feet where the rest pose has it over the ankles) adds its start's offset from th
 the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed from the plan at once,
 as before 2026-12-24). From the rest pose the offset is 0 and nothing changes. After 1 s of
 ``stand`` 95.3 % of 1,024 variants walk 12 steps, against 6.5 % keyed from the plan at once
-(benchmarks/capability.py --only stand_walk, H200). The corrections:
+(benchmarks/capability.py --only stand_walk, H200; 98.9 % since the weight shift's feedback
+below, H100). The corrections:
 
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
@@ -33,8 +34,10 @@ as before 2026-12-24). From the rest pose the offset is 0 and nothing changes. A
   step both legs do, by -(SHIFT_KP e + SHIFT_KD v): e the CoM's sideways place from the right
   (first stance) foot less the plan's, v that velocity error. Without it the shift was played
   blind and was hypersensitive to the stance it started from: with the feet 1.7 cm closer than in
-  the rest pose, 28 % of 64 walked (97 % with it), and after a turn almost none
-  (docs/motions.md, "Walking after a turn or a side step");
+  the rest pose, 28 % of 64 walked (97 % with it), and right after a turn none (97 % with it and
+  the turn's settle; docs/motions.md, "Walking after a turn or a side step"). After `stand` 0.3 /
+  1 / 3 s, 98.3 / 98.9 / 98.3 % of 1,024 walk 12 steps (71.4 / 95.3 / 98.5 % without; H100);
+  from the rest pose e starts at 0 (30 m: 99.7 % arrive, as without);
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
