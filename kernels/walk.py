@@ -245,11 +245,12 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     tick.walking[i] = walking
     tick.u[i] = u
     # lateral balance and foot placement, from the CoM's sideways velocity off the plan's (m/s)
-    drift = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side) - ts * P.vy[r, grid_point(P, r, pt)]
+    g = grid_point(P, r, pt)
+    drift = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side) - ts * P.vy[r, g]
     lean = w.kd[R] * drift
     if k < 0:  # the weight shift before the first step: the CoM's place from the right foot, against the plan's
         right = wp.vec2(x[i, laws.foot_r, 0], x[i, laws.foot_r, 1])
-        lean = laws.shift_kp * (wp.dot(c - right, side) - s * P.shift[r, grid_point(P, r, pt)]) + laws.shift_kd * drift
+        lean = laws.shift_kp * (wp.dot(c - right, side) - s * P.shift[r, g]) + laws.shift_kd * drift
     tick.lean[i] = -lean / (w.l1[R] + w.l2[R])
     beyond = wp.sign(drift) * wp.max(wp.abs(drift) - laws.recover_from, 0.0)
     place = (w.kf[R] * drift + w.recover[R] * beyond) * u

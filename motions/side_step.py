@@ -62,8 +62,6 @@ from .stand import HIP_ROT, LEGS
 
 TRANSFERS = (0.18, 0.4, 0.18)  # parts 1, 3 and 5 take time less the swings in these proportions
 SWING = 0.12, 0.34  # each swing (parts 2 and 4) takes this share of time, at most this long (s)
-SETTLE = Param("settle", "float", (0.0, 3.0), 1.0, "s", "then held, the CoM's goal between the feet, for it to come "
-               "to rest there")  # the side steps' and the turn's (turn.py)
 
 
 def part_ends(time, swing=SWING):
@@ -85,42 +83,69 @@ def swinging(t, ends, left_leads):
     return np.stack([np.where(left_leads, leading, trailing), np.where(left_leads, trailing, leading)], -1)
 
 
-class SideStep(ElementaryMovement):
-    """A sideways step (the module's docstring); ``side`` +1 to the left, -1 to the right."""
+def step_params(what):
+    """The parameters after the first that a side step and a turn (turn.py) share: ``time`` of
+    ``what``'s five parts, ``share``, ``lift``, ``settle`` and the balance's gains."""
+    return (Param("time", "float", (2.4, 6.0), 2.8, "s", f"time of the {what}'s five parts"),
+            Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share of the "
+                  "way from between the feet to its middle"),
+            Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body scale 1)"),
+            Param("settle", "float", (0.0, 3.0), 1.0, "s", "then held, the CoM's goal between the feet, for it to "
+                  "come to rest there"),
+            *balance(0.5))
 
-    side = 1.0
+
+class Steps(ElementaryMovement):
+    """A movement in a side step's five parts, then ``settle`` s held (the module's docstring): a
+    subclass names its kernel, the columns of its kernel's p before ``time`` (``head``), which
+    foot leads (``left_leads``), its swings' share of the time (``swing_share``) and its record's
+    shape; the kernel takes p = head, time, share, lift, kp, kd, the ends of parts 1 to 4."""
+
     dofs = LEGS + ("spine_flex", "spine_bend") + HIP_ROT
     swing = ("left_foot", "right_foot")
     initial = Support("feet")
     intermediate = Support("body", present=False)
     final = All(Support("feet"), Elapsed(at_least=1.0, relative=True))
     feedback = True
+    kernel, swing_share, record = None, SWING, ()
 
-    def __init__(self):
-        self.name = "step_left" if self.side > 0 else "step_right"
-        self.doc = (f"Step `width` m to the {'left' if self.side > 0 else 'right'} in `time` s, balanced: the weight "
-                    "onto the trailing foot, the leading foot out, the weight onto it, the trailing foot after it.")
-        self.params = (Param("width", "float", (0.05, 0.35), 0.25, "m", "sideways distance"),
-                       Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the step's five parts"),
-                       Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share "
-                             "of the way from between the feet to its middle"),
-                       Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body "
-                             "scale 1)"),
-                       SETTLE,
-                       *balance(0.5))
+    def head(self, params):
+        raise NotImplementedError
+
+    def left_leads(self, params):
+        raise NotImplementedError
 
     def duration(self, params):
         return np.asarray(params["time"], float) + np.asarray(params["settle"], float)
 
     def keys(self, t, state, params):
-        p = columns([self.side] + [params[k] for k in ("width", "time", "share", "lift", "kp", "kd")]
-                    + list(np.moveaxis(part_ends(params["time"]), -1, 0)), len(state.rows))
-        return balanced_keys(side_step_keys_kernel, self.dofs, t, state, p, lambda dev: [
-            device_array(state.rows, dev, int), state.on_device("start", (2, 2), float)])
+        p = columns(self.head(params) + [params[k] for k in ("time", "share", "lift", "kp", "kd")]
+                    + list(np.moveaxis(part_ends(params["time"], self.swing_share), -1, 0)), len(state.rows))
+        return balanced_keys(self.kernel, self.dofs, t, state, p, lambda dev: [
+            device_array(state.rows, dev, int), state.on_device("start", self.record, float)])
 
     def lifted(self, t, state, params):
         """[n, 2] (the left foot, the right): which foot swings now (parts 2 and 4)."""
-        return swinging(t, part_ends(params["time"]), self.side > 0)
+        return swinging(t, part_ends(params["time"], self.swing_share), self.left_leads(params))
+
+
+class SideStep(Steps):
+    """A sideways step (the module's docstring); ``side`` +1 to the left, -1 to the right."""
+
+    side = 1.0
+    kernel, record = side_step_keys_kernel, (2, 2)
+
+    def __init__(self):
+        self.name = "step_left" if self.side > 0 else "step_right"
+        self.doc = (f"Step `width` m to the {'left' if self.side > 0 else 'right'} in `time` s, balanced: the weight "
+                    "onto the trailing foot, the leading foot out, the weight onto it, the trailing foot after it.")
+        self.params = (Param("width", "float", (0.05, 0.35), 0.25, "m", "sideways distance"), *step_params("step"))
+
+    def head(self, params):
+        return [self.side, params["width"]]
+
+    def left_leads(self, params):
+        return self.side > 0
 
 
 class StepLeft(SideStep):

@@ -45,51 +45,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from warpanim._warp import device_array
-from warpanim.conditions import All, Elapsed, Support
 from warpanim.kernels.turn import turn_keys_kernel
-from warpanim.movement import ElementaryMovement
 from warpanim.params import Param
 
-from .legs import columns
-from .posture import balance, balanced_keys
-from .side_step import SETTLE, part_ends, swinging
-from .stand import HIP_ROT, LEGS
+from .side_step import Steps, step_params
 
 SWING = 0.25, 0.6  # each swing takes this share of time, at most this long (s): side_step.py's 0.12 and 0.34 s
 # turned the swing foot too fast; it landed turned 0.15 rad too far on average (docs/motions.md)
 
 
-class Turn(ElementaryMovement):
+class Turn(Steps):
     """Turning in place (the module's docstring)."""
 
     name = "turn"
     doc = ("Turn in place by `angle` (positive: to the left) in `time` s, balanced: the weight onto the trailing "
            "foot, the leading foot set down turned, the weight onto it, the trailing foot turned after it.")
-    dofs = LEGS + ("spine_flex", "spine_bend") + HIP_ROT
-    swing = ("left_foot", "right_foot")
     params = (Param("angle", "float", (-0.75, 0.75), 0.5, "rad", "heading change, to the left (negative: to the "
-                    "right), within the hips' rotation range (chain turns for more)"),
-              Param("time", "float", (2.4, 6.0), 2.8, "s", "time of the turn's five parts"),
-              Param("share", "float", (0.75, 0.95), 0.85, "", "how far the CoM goes onto each foot: the share of "
-                    "the way from between the feet to its middle"),
-              Param("lift", "float", (0.01, 0.08), 0.05, "m", "the swing foot's height at the top (at body scale 1)"),
-              SETTLE,
-              *balance(0.5))
-    initial = Support("feet")
-    intermediate = Support("body", present=False)
-    final = All(Support("feet"), Elapsed(at_least=1.0, relative=True))
-    feedback = True
+                    "right), within the hips' rotation range (chain turns for more)"), *step_params("turn"))
+    kernel, swing_share, record = turn_keys_kernel, SWING, (3, 3)
 
-    def duration(self, params):
-        return np.asarray(params["time"], float) + np.asarray(params["settle"], float)
+    def head(self, params):
+        return [params["angle"]]
 
-    def keys(self, t, state, params):
-        p = columns([params[k] for k in ("angle", "time", "share", "lift", "kp", "kd")]
-                    + list(np.moveaxis(part_ends(params["time"], SWING), -1, 0)), len(state.rows))
-        return balanced_keys(turn_keys_kernel, self.dofs, t, state, p, lambda dev: [
-            device_array(state.rows, dev, int), state.on_device("start", (3, 3), float)])
-
-    def lifted(self, t, state, params):
-        """[n, 2] (the left foot, the right): which foot swings now (parts 2 and 4)."""
-        return swinging(t, part_ends(params["time"], SWING), np.asarray(params["angle"], float) >= 0)
+    def left_leads(self, params):
+        return np.asarray(params["angle"], float) >= 0
