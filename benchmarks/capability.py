@@ -205,18 +205,19 @@ def walk(n, dev, distance, comp=None, keys_only=False):
 
 
 STAND_WALK_S = (0.3, 1.0, 3.0)  # s of stand before the walk
+WALK_AFTER = ("step_left", "step_right", "turn")  # movements a walk starts right after (at their defaults)
 
 
-def stand_walk(n, dev, before, ease, comp=None, seed=1):
+def stand_walk(n, dev, before, ease, comp=None, seed=1, after=None):
     """Whether each of n walk variants (walk_variants', from the seed) ends upright with no
-    condition failed after ``before`` s of stand, then walk_steps of 12 steps with the walk's
-    ``ease`` (s)."""
+    condition failed after ``before`` s of stand (and then the library movement ``after`` at its
+    defaults, if given), then walk_steps of 12 steps with the walk's ``ease`` (s)."""
     lib = library()
     sim, (stride, step, _) = walk_variants(n, dev, seed, comp is not None)
     params = {"stand.time": before, "walk_steps.steps": 12, "walk_steps.stride": stride, "walk_steps.step": step,
               "walk_steps.walk.ease": ease}
-    sched = wa.Scheduler(sim, CompoundMovement("stand_walk", [[lib["stand"], lib["walk_steps"]]]), params=params,
-                         tick=TICK)
+    parts = [lib["stand"]] + ([lib[after]] if after else []) + [lib["walk_steps"]]
+    sched = wa.Scheduler(sim, CompoundMovement("stand_walk", [parts]), params=params, tick=TICK)
     sched.run()
     if comp is not None:
         comp.see(sim)
@@ -479,6 +480,12 @@ def main(argv=None):
             ok = [stand_walk(n, dev, b, ease, comp if ease else None) for b in STAND_WALK_S]
             lines.append(f"| {name} | " + " | ".join(f"{100 * o.mean():.1f} %" for o in ok) + " |")
             print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
+        lines += ["", f"Walking right after another movement, {n:,} variants (as above), `stand` 1 s, the movement at "
+                  "its defaults, then walk_steps of 12 steps: share done and upright", "",
+                  "| " + " | ".join(f"after `{m}`" for m in WALK_AFTER) + " |", "|---" * len(WALK_AFTER) + "|",
+                  "| " + " | ".join(f"{100 * stand_walk(n, dev, 1.0, 1.5, comp, after=m).mean():.1f} %"
+                                    for m in WALK_AFTER) + " |"]
+        print(lines[-1], f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if "jump" in only:
         lines += ["", f"Jumps, {n:,} humanoids of body scale U(0.85, 1.15), the library's `jump` at its defaults, then "
                   f"`stand` {AFTER_JUMP_S:g} s: share upright at the end (no condition failed), and share that flew "

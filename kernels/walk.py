@@ -68,6 +68,7 @@ class Walkers:
     held: wp.array4d(dtype=float)  # [R, 2, K, 5] each leg's kept swing correction (rad)
     ease: wp.array2d(dtype=float)  # [R, C] rad: the pose at the start less the rest pose, eased out
     ease_s: wp.array(dtype=float)  # [R] s: over this time
+    e0: wp.array(dtype=float)  # [R] m: the CoM's sideways place from the right foot at the start (walk frame)
 
 
 @wp.struct
@@ -109,6 +110,8 @@ class WalkTick:
     place: wp.array(dtype=float)  # [n] m: the swing foot moved this far left (walk frame)
     ramp: wp.array(dtype=float)  # [n] share of the swing correction ramped in
     decay: wp.array(dtype=float)  # [n] the held correction's decay since the last tick
+    stay: wp.array3d(dtype=float)  # [n, K, 2] share of each leg's sideways start offset still in each key:
+    # all of it until the leg's first swing, eased out (smoothstep) over that swing's single support
 
 
 @wp.func
@@ -158,8 +161,8 @@ def start_walkers_kernel(rows: wp.array(dtype=int), plan: wp.array(dtype=int), s
                          real: wp.array2d(dtype=float), state: wp.array2d(dtype=float), qcols: wp.array(dtype=int),
                          rest: wp.array(dtype=float), w: Walkers):
     """Launched over the n instances that start walking: their records (rows [n] their numbers),
-    from plan [n], steps [n] and real [n, 12] (goal, origin X, Y, scale, l1, l2, kd, kf,
-    recover, sway, arms, ease); the clock, footing and held correction at 0; w.ease, their pose
+    from plan [n], steps [n] and real [n, 13] (goal, origin X, Y, scale, l1, l2, kd, kf,
+    recover, sway, arms, ease, e0); the clock, footing and held correction at 0; w.ease, their pose
     at the start (state [n, >= nq]: q's columns; qcols [C] those of the plan's DOFs) less the
     rest pose the plans start from (rest [C], rad)."""
     i = wp.tid()
@@ -179,6 +182,7 @@ def start_walkers_kernel(rows: wp.array(dtype=int), plan: wp.array(dtype=int), s
     w.sway[R] = real[i, 9]
     w.arms[R] = real[i, 10]
     w.ease_s[R] = real[i, 11]
+    w.e0[R] = real[i, 12]
     w.clock[R] = 0.0
     w.ticked[R] = 0.0
     w.footing[R] = 0.0
@@ -237,6 +241,14 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     for j in range(leads.shape[0]):
         pk, _ = plan_time(P, r, steps, (clock + leads[j]) / ts)
         tick.grid[i, j] = grid_point(P, r, pk)
+        _, uk, kk = swing_at(P, r, pk)
+        for leg in range(2):  # the left leg swings first (step 0), the right next (step 1)
+            stay = float(0.0)
+            if kk < leg:
+                stay = 1.0
+            elif kk == leg:
+                stay = 1.0 - uk * uk * (3.0 - 2.0 * uk)
+            tick.stay[i, j, leg] = stay
     swing, u, k = swing_at(P, r, pt)
     walking = int(0)
     if k >= 0:
@@ -250,7 +262,12 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     lean = w.kd[R] * drift
     if k < 0:  # the weight shift before the first step: the CoM's place from the right foot, against the plan's
         right = wp.vec2(x[i, laws.foot_r, 0], x[i, laws.foot_r, 1])
-        lean = laws.shift_kp * (wp.dot(c - right, side) - s * P.shift[r, g]) + laws.shift_kd * drift
+        # the plan's shift, made to start where this walker's CoM started (so that a narrower or
+        # wider stance than the plan's glides to the plan's end of the shift, not from it)
+        end = s * P.shift[r, grid_point(P, r, P.t0[r])]
+        ratio = wp.clamp((w.e0[R] - end) / (s * P.shift[r, 0] - end), 0.25, 4.0)
+        drift = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side) - ratio * ts * P.vy[r, g]
+        lean = laws.shift_kp * (wp.dot(c - right, side) - end - ratio * (s * P.shift[r, g] - end)) + laws.shift_kd * drift
     tick.lean[i] = -lean / (w.l1[R] + w.l2[R])
     beyond = wp.sign(drift) * wp.max(wp.abs(drift) - laws.recover_from, 0.0)
     place = (w.kf[R] * drift + w.recover[R] * beyond) * u
@@ -292,7 +309,10 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     hip_abd, knee_flex, ankle_flex, ankle_inv (the swing correction's joints, in that order) and
     hip_rot; held_mask [5] which of those joints keep their correction after the swing;
     pitch_share, reach (of l1 + l2, the IK's farthest ankle). The start's offset from the rest pose (w.ease) is added to the planned
-    poses and eased out (smoothstep) over w.ease_s. Outputs: keys [n, C + 2, 2 K], per DOF (the C
+    poses and eased out (smoothstep) over w.ease_s; that of the legs' hip_abd and ankle_inv over
+    each leg's first swing instead (tick.stay), so that a stance narrower or wider than the plan's
+    is not pushed to the plan's width with both feet down (the unloading foot slid, and its
+    reaction threw the CoM toward the first stance foot). Outputs: keys [n, C + 2, 2 K], per DOF (the C
     planned ones, then the left and right shoulder_flex) the key times leads [K], then the
     values [K]; w.held, the correction each leg keeps (its held joints')."""
     i, k = wp.tid()
@@ -319,6 +339,8 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
         if swing == 1 - j:
             abd += sign * give
         keys[i, cols[j, 1], K + k] -= abd
+        for c in range(1, 5, 3):  # hip_abd and ankle_inv: their start offset eased out over the leg's first swing
+            keys[i, cols[j, c], K + k] += (tick.stay[i, k, j] - share) * w.ease[R, cols[j, c]]
         keys[i, cols[j, 4], K + k] -= lean
         rot = float(0.0)
         if swing == j:

@@ -32,12 +32,17 @@ below, H100). The corrections:
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
   walk frame (m/s; the damping of ``stand``'s balance law). Over the weight shift before the first
   step both legs do, by -(SHIFT_KP e + SHIFT_KD v): e the CoM's sideways place from the right
-  (first stance) foot less the plan's, v that velocity error. Without it the shift was played
-  blind and was hypersensitive to the stance it started from: with the feet 1.7 cm closer than in
-  the rest pose, 28 % of 64 walked (97 % with it), and right after a turn none (97 % with it and
-  the turn's settle; docs/motions.md, "Walking after a turn or a side step"). After `stand` 0.3 /
-  1 / 3 s, 98.3 / 98.9 / 98.3 % of 1,024 walk 12 steps (71.4 / 95.3 / 98.5 % without; H100);
-  from the rest pose e starts at 0 (30 m: 99.7 % arrive, as without);
+  (first stance) foot less the plan's, v that velocity error. The plan's shift is made to start
+  where the walker's CoM starts: it keeps its end (where the first swing begins) and is scaled
+  about it by the walker's start over the plan's, and so is its velocity. Without the feedback
+  the shift was played blind and was hypersensitive to the stance it started from: with the
+  feet 1.7 cm closer than in the rest pose, 28 % of 64 walked (97 % with it), and right after a
+  turn none (97 % with it and the turn's settle; docs/motions.md, "Walking after a turn or a
+  side step"). After `stand` 0.3 / 1 / 3 s, 98.3 / 98.9 / 98.3 % of 1,024 walk 12 steps (71.4 /
+  95.3 / 98.5 % without; H100); from the rest pose e starts at 0 (30 m: 99.7 % arrive, as
+  without). A stance narrower or wider than the rest pose's keeps its legs' sideways offset
+  (hip_abd, ankle_inv) until each leg's first swing, which eases it out (docs/motions.md,
+  "Walking from a narrow stance");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
@@ -158,11 +163,11 @@ WALKER_FIELDS = (("plan", int, ()), ("steps", int, ()), ("goal", float, ()), ("o
                  ("scale", float, ()), ("l1", float, ()), ("l2", float, ()), ("kd", float, ()), ("kf", float, ()),
                  ("recover", float, ()), ("sway", float, ()), ("arms", float, ()), ("clock", float, ()),
                  ("ticked", float, ()), ("footing", float, ()), ("held", float, (2, len(LEADS), len(JOINTS))),
-                 ("ease", float, (len(DOFS),)), ("ease_s", float, ()))
+                 ("ease", float, (len(DOFS),)), ("ease_s", float, ()), ("e0", float, ()))
 TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), ("u", float, ()),
                ("lean", float, ()), ("roll", float, ()), ("roll_rate", float, ()), ("land", float, ()),
                ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()), ("place", float, ()),
-               ("ramp", float, ()), ("decay", float, ()))
+               ("ramp", float, ()), ("decay", float, ()), ("stay", float, ("K", 2)))
 
 
 class GaitPlans:
@@ -300,7 +305,7 @@ class Walk(ElementaryMovement):
         n, dev = len(state.rows), resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(state.character, state.on_device(), device=dev)
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
-            self._start(state, params, com.numpy()[:, :2].astype(float))
+            self._start(state, params, com.numpy()[:, :2].astype(float), x.numpy()[:, state.ch.body_names.index("foot_r"), :2])
         times = device_array(np.broadcast_to(t, n), dev)
         tick, walkers, rows = self._tick(times, state, x, com)
         keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
@@ -311,17 +316,20 @@ class Walk(ElementaryMovement):
         state.keep("swing", tick.swing.numpy())  # for lifted, which the scheduler asks next
         return PackedKeys(DOFS + ARM_DOFS, keys)
 
-    def _start(self, state, params, com):
-        """The walker records of state's instances, starting with their CoM at com [n, 2] (m,
-        world XY): their plans, the heading (their pelvis'), and their parameters."""
+    def _start(self, state, params, com, right):
+        """The walker records of state's instances, starting with their CoM at com [n, 2] and
+        their right foot at right [n, 2] (m, world XY): their plans, the heading (their pelvis'),
+        the CoM's sideways place from that foot, and their parameters."""
         ch, chv, n = state.ch, state.character, len(state.rows)
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
         plan = self.plans.get(chv, params["stride"], params["step"], planned_steps(steps))
         l1, l2, _ = segments(ch, var)
-        real = np.stack([heading(state.q[:, 3:7]), com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
+        goal = heading(state.q[:, 3:7])
+        e0 = np.cos(goal) * (com[:, 1] - right[:, 1]) - np.sin(goal) * (com[:, 0] - right[:, 0])
+        real = np.stack([goal, com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
                         + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
-                                                                                     "arms", "ease")], 1)
+                                                                                     "arms", "ease")] + [e0], 1)
         dev = resolve_device(state.device)
         qcols = _qpos_columns(ch)
         wp.launch(start_walkers_kernel, dim=n, device=dev,

@@ -752,22 +752,28 @@ def test_turn_turns_standing_humanoids_in_place_where_the_keyed_turn_does_not(li
     assert turned == {"balanced": 4, "keyed": 0}, turned
 
 
-def test_a_walk_starts_from_a_narrow_stance_and_after_a_turn(lib, device):
-    """4 humanoids of body scale 0.85 to 1.15, set down with both hips adducted by 0.01 rad (the
-    feet about 1.7 cm closer than in the rest pose), stand 1 s and walk_steps; and 4 set down in
-    the rest pose that stand 1 s, turn 0.5 rad and walk_steps: all 8 end upright and done, the
+def test_a_walk_starts_from_a_narrow_or_wide_stance_and_after_a_turn_or_a_side_step(lib, device):
+    """4 humanoids of body scale 0.85 to 1.15, set down with both hips adducted by 0.03 rad (the
+    feet about 5 cm closer than in the rest pose), stand 1 s and walk_steps; 4 with them abducted
+    by 0.03 rad (5 cm wider), likewise; and 4 set down in the rest pose that stand 1 s, turn 0.5
+    rad and walk_steps, and 4 that step_left and walk_steps: all 16 end upright and done, the
     turned ones walked off along their new heading (within 0.3 rad of it). (Before the walk's
-    weight shift had feedback and the turn settled, 25 % of 64 walked from the narrow stance and
-    none after the turn; docs/motions.md.)"""
+    weight shift had feedback and the turn settled, 25 % of 64 walked from a stance 1.7 cm
+    narrower and none after the turn; before the shift was made to start where the CoM does and
+    the legs kept their sideways offset until their first swing, 8 % of 64 walked from 3.4 cm
+    narrower and 53 % after step_left; docs/motions.md.)"""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
     adr = lambda d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]]  # noqa: E731
-    narrow = ch.rest_pose().copy()
-    for dof in ("hip_abd_l", "hip_abd_r", "ankle_inv_l", "ankle_inv_r"):
-        narrow[:, adr(dof)] -= 0.01
-    runs = {"narrow": (narrow, [lib["stand"], lib["walk_steps"]]),
-            "turned": (ch.rest_pose(), [lib["stand"], lib["turn"], lib["walk_steps"]])}
+    stances = {}
+    for name, by in (("narrow", -0.03), ("wide", 0.03)):
+        stances[name] = ch.rest_pose().copy()
+        for dof in ("hip_abd_l", "hip_abd_r", "ankle_inv_l", "ankle_inv_r"):
+            stances[name][:, adr(dof)] += by
+    runs = {name: (q0, [lib["stand"], lib["walk_steps"]]) for name, q0 in stances.items()}
+    runs |= {"turned": (ch.rest_pose(), [lib["stand"], lib["turn"], lib["walk_steps"]]),
+             "stepped": (ch.rest_pose(), [lib["stand"], lib["step_left"], lib["walk_steps"]])}
     for name, (q0, parts) in runs.items():
         sim = wa.Simulation(ch, 4, device=device)
         sim.set_state(set_down(ch, q0, 5e-4), np.zeros((4, ch.nv)))
