@@ -1370,6 +1370,60 @@ def test_the_walks_weight_shift_follows_the_plans_com_place_from_the_right_foot(
         np.testing.assert_allclose(v[1] - v[0], want, rtol=1e-4, atol=2e-6, err_msg=dof)
 
 
+def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_sideways_offset(lib, ch):
+    """Two walkers, one started from the rest pose and one from a stance 3.4 cm narrower (both
+    hips and ankles adducted by 0.02 rad), then shown the same body (the rest pose, at rest):
+    - halfway through the weight shift, the narrow one's hip_abd and ankle_inv keys differ by its
+      start's offset (held whole: no leg has swung) and by the shift's feedback for its plan scaled
+      about its end, the pelvis sent (SHIFT_KP (shift - end) + SHIFT_KD vy) (1 - ratio) m further
+      toward the right foot (the left leg's keys by +that / (l1 + l2), the right's by -), ratio =
+      (e0 - end) / (shift(0) - end), e0 the CoM's sideways place from the right foot at the start,
+      each from the plan's rows and the start poses in float64; every other key the same;
+    - halfway through the first swing (the left leg's), the stance leg's keys differ by the whole
+      offset and the swing leg's by it times 1 - smoothstep(u), u the share of the single support
+      gone at each key's time. (Before, the offset was eased out over `ease` with both feet
+      down, the unloading foot slid, and 8 % of 64 walked from that stance; docs/motions.md,
+      "Walking from a narrow stance".)"""
+    from warpanim.dynamics import forward_kinematics
+    from warpanim.motions.gait import DS, SHIFT
+    from warpanim.motions.legs import centre_of_mass, segments
+    from warpanim.motions.walk import LEADS, SETTLE, SHIFT_KD, SHIFT_KP, planned_steps
+    walk, n, by = lib["walk"], 2, -0.02
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    lateral = ("hip_abd_l", "ankle_inv_l", "hip_abd_r", "ankle_inv_r")
+    q0 = np.repeat(ch.rest_pose(), n, 0)
+    for dof in lateral:
+        q0[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]] += by
+    x0 = forward_kinematics(ch, q0).astype(float)
+    e0 = centre_of_mass(ch, x0, np.zeros(n, int))[:, 1] - x0[:, ch.body_names.index("foot_r"), 1]
+    r = walk.plans.get(ch, params["stride"], params["step"], planned_steps(params["steps"].astype(int)))[0]
+    plans = walk.plans
+    shift, vy, grid = plans.shift[r].astype(float), plans.vy[r].astype(float), lambda t: int(round(t / 0.005))
+    end = shift[grid(plans.t0[r])]
+    ratio = np.clip((e0 - end) / (shift[0] - end), 0.25, 4.0)
+    assert ratio[1] < 0.9  # the narrow stance starts nearer its end
+    l1, l2, _ = segments(ch, np.zeros(1, int))
+    rest, still = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+    t_shift, t_swing = SETTLE + 0.5 * SHIFT, SETTLE + SHIFT + 0.251
+    for t in (t_shift, t_swing):
+        state = MovementState(ch, q0, np.zeros((n, ch.nv)), None, np.zeros(n))
+        walk.keys(np.zeros(n), state, params)
+        state = MovementState(ch, rest, still, None, np.full(n, t), memo=state.memo)
+        keys = walk.keys(np.full(n, t), state, params)
+        if t == t_shift:
+            np.testing.assert_array_equal(state.kept("swing"), -1)
+            g = grid(t)
+            lean = (SHIFT_KP * (shift[g] - end) + SHIFT_KD * vy[g]) * (ratio[0] - ratio[1]) / (l1 + l2)[0]
+            want = {"hip_abd_l": by + lean, "ankle_inv_l": by + lean, "hip_abd_r": by - lean, "ankle_inv_r": by - lean}
+        else:
+            np.testing.assert_array_equal(state.kept("swing"), 0)
+            u = np.clip((t + LEADS - plans.t0[r]) / ((1 - DS) * params["step"][0]), 0.0, 1.0)
+            stay = 1.0 - u * u * (3.0 - 2.0 * u)
+            want = {"hip_abd_l": by * stay, "ankle_inv_l": by * stay, "hip_abd_r": by, "ankle_inv_r": by}
+        for dof, (_, v) in keys.items():
+            np.testing.assert_allclose(v[1] - v[0], want.get(dof, 0.0), rtol=1e-4, atol=2e-6, err_msg=f"{dof} at {t} s")
+
+
 def test_the_walks_stance_hip_gives_way_to_sway_times_the_pelvis_roll_in_single_support(lib, ch):
     """Mid-swing of the first step (the left foot's), a pelvis rolled left side up by 0.05 rad
     and rolling on at 0.4 rad/s gets the stance (right) hip_abd keyed sway (0.05 + 0.4 L) rad
