@@ -31,7 +31,8 @@
 * stand_walk: N walk variants (as in walk) stand first, 0.3, 1 or 3 s of ``stand`` (its CoM over
   the middle of the feet, where the walk's plans start with it over the ankles, in the rest
   pose), then walk 12 steps with walk_steps: the share done and upright. Peer in the same run:
-  the walk keyed from its plan at once (its ``ease`` 0).
+  the walk keyed from its plan at once (its ``ease`` 0). And the same walk right after 1 s of
+  ``stand`` and one of WALK_AFTER (``step_left``, ``step_right``, ``turn``) at its defaults.
 * jump: N humanoids of body scale U(0.85, 1.15), set down on the ground, the library's ``jump``
   at its defaults from the rest pose, after 2 s and after 4 s of ``stand``, and ``jump_twice``
   from the rest pose; each then ``stand`` for 3 s: the share upright at the end with no
