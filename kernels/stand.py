@@ -56,18 +56,25 @@ def balanced_pelvis(x: wp.array3d(dtype=float), com: wp.array2d(dtype=float), i:
 
 
 @wp.func
+def from_hip(foot: wp.vec2, pelvis: wp.vec2, h: float, legs: wp.array2d(dtype=float), i: int, j: int):
+    """``foot`` (world XY) from leg j's hip joint for the pelvis at XY ``pelvis`` facing h (rad):
+    ahead and to the left along that heading (m); legs as stance_leg's."""
+    left = wp.vec2(-wp.sin(h), wp.cos(h))
+    d = foot - (pelvis + (1.0 - 2.0 * float(j)) * legs[i, 3] * left)
+    return wp.vec2(wp.dot(d, wp.vec2(wp.cos(h), wp.sin(h))), wp.dot(d, left))
+
+
+@wp.func
 def stance_leg(foot: wp.vec2, pelvis: wp.vec2, h: float, pitch: float, legs: wp.array2d(dtype=float), i: int,
                j: int, depth: float, reach: float):
     """Leg j's angles [5] for the pelvis at XY ``pelvis`` facing its heading h (rad), upright or
     pitched forward by ``pitch`` (rad, about its hips), the ankle ``depth`` m below the hip at XY
     ``foot`` (world), the foot level; legs [n, 4] each instance's body scale, thigh and shin
     lengths and the hip joints' distance from the pelvis' sagittal plane (m)."""
-    sign = 1.0 - 2.0 * float(j)
-    fwd, left = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
-    d = foot - (pelvis + sign * legs[i, 3] * left)
-    c, s, ahead = wp.cos(pitch), wp.sin(pitch), wp.dot(d, fwd)
-    return leg_ik_up(wp.vec3(c * ahead + s * depth, wp.dot(d, left), s * ahead - c * depth), wp.vec3(-s, 0.0, c),
-                     legs[i, 1], legs[i, 2], sign, reach)
+    d = from_hip(foot, pelvis, h, legs, i, j)
+    c, s = wp.cos(pitch), wp.sin(pitch)
+    return leg_ik_up(wp.vec3(c * d[0] + s * depth, d[1], s * d[0] - c * depth), wp.vec3(-s, 0.0, c),
+                     legs[i, 1], legs[i, 2], 1.0 - 2.0 * float(j), reach)
 
 
 @wp.kernel

@@ -12,7 +12,7 @@ import warp as wp
 
 from .legs import leg_ik_turned, yaw
 from .side_step import lift, ramp
-from .stand import balanced_pelvis, put_key, put_leg
+from .stand import balanced_pelvis, from_hip, put_key, put_leg
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
 
@@ -30,12 +30,10 @@ def turned_leg(foot: wp.vec2, facing: float, pelvis: wp.vec2, h: float, legs: wp
     """Leg j's angles [5] and hip rotation (rad) for the upright pelvis at XY ``pelvis`` facing
     h (rad), the ankle ``depth`` m below the hip at XY ``foot`` (world), the foot level and facing
     ``facing`` (rad); legs as stance_leg's (kernels/stand.py)."""
-    sign = 1.0 - 2.0 * float(j)
-    fwd, left = wp.vec2(wp.cos(h), wp.sin(h)), wp.vec2(-wp.sin(h), wp.cos(h))
-    d = foot - (pelvis + sign * legs[i, 3] * left)
+    d = from_hip(foot, pelvis, h, legs, i, j)
     turn = facing - h
     turn = turn - 2.0 * wp.pi * wp.round(turn / (2.0 * wp.pi))  # within half a turn
-    return leg_ik_turned(wp.vec3(wp.dot(d, fwd), wp.dot(d, left), -depth), turn, legs[i, 1], legs[i, 2], sign, reach)
+    return leg_ik_turned(wp.vec3(d[0], d[1], -depth), turn, legs[i, 1], legs[i, 2], 1.0 - 2.0 * float(j), reach)
 
 
 @wp.kernel

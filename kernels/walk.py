@@ -19,6 +19,7 @@ rows) what the walk's start fixed and what its ticks change. Legs: 0 left, 1 rig
 
 import warp as wp
 
+from .jump import smooth
 from .legs import swing_leg_correction, vec5, yaw
 
 wp.set_module_options({"enable_backward": False})  # forward code only (kernels/__init__.py)
@@ -242,13 +243,8 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
         pk, _ = plan_time(P, r, steps, (clock + leads[j]) / ts)
         tick.grid[i, j] = grid_point(P, r, pk)
         _, uk, kk = swing_at(P, r, pk)
-        for leg in range(2):  # the left leg swings first (step 0), the right next (step 1)
-            stay = float(0.0)
-            if kk < leg:
-                stay = 1.0
-            elif kk == leg:
-                stay = 1.0 - uk * uk * (3.0 - 2.0 * uk)
-            tick.stay[i, j, leg] = stay
+        for leg in range(2):  # the left leg swings first (step 0), the right next (step 1): 1 before, 0 after
+            tick.stay[i, j, leg] = 1.0 - smooth(uk + float(kk - leg))
     swing, u, k = swing_at(P, r, pt)
     walking = int(0)
     if k >= 0:
@@ -258,7 +254,8 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     tick.u[i] = u
     # lateral balance and foot placement, from the CoM's sideways velocity off the plan's (m/s)
     g = grid_point(P, r, pt)
-    drift = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side) - ts * P.vy[r, g]
+    sideways = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side)
+    drift = sideways - ts * P.vy[r, g]
     lean = w.kd[R] * drift
     if k < 0:  # the weight shift before the first step: the CoM's place from the right foot, against the plan's
         right = wp.vec2(x[i, laws.foot_r, 0], x[i, laws.foot_r, 1])
@@ -266,7 +263,7 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
         # wider stance than the plan's glides to the plan's end of the shift, not from it)
         end = s * P.shift[r, grid_point(P, r, P.t0[r])]
         ratio = wp.clamp((w.e0[R] - end) / (s * P.shift[r, 0] - end), 0.25, 4.0)
-        drift = wp.dot(wp.vec2(com[i, 3], com[i, 4]), side) - ratio * ts * P.vy[r, g]
+        drift = sideways - ratio * ts * P.vy[r, g]
         lean = laws.shift_kp * (wp.dot(c - right, side) - end - ratio * (s * P.shift[r, g] - end)) + laws.shift_kd * drift
     tick.lean[i] = -lean / (w.l1[R] + w.l2[R])
     beyond = wp.sign(drift) * wp.max(wp.abs(drift) - laws.recover_from, 0.0)
@@ -322,7 +319,7 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     r = w.plan[R]
     g = tick.grid[i, k]
     u = wp.clamp((t[i] + leads[k]) / wp.max(w.ease_s[R], 1.0e-6), 0.0, 1.0)
-    share = 1.0 - u * u * (3.0 - 2.0 * u)  # of the start's offset from the rest pose, still in the key
+    share = 1.0 - smooth(u)  # of the start's offset from the rest pose, still in the key
     for c in range(C):
         keys[i, c, k] = leads[k]
         keys[i, c, K + k] = P.Q[r, g, c] + share * w.ease[R, c]
