@@ -111,8 +111,8 @@ class WalkTick:
     place: wp.array(dtype=float)  # [n] m: the swing foot moved this far left (walk frame)
     ramp: wp.array(dtype=float)  # [n] share of the swing correction ramped in
     decay: wp.array(dtype=float)  # [n] the held correction's decay since the last tick
-    stay: wp.array3d(dtype=float)  # [n, K, 2] share of each leg's sideways start offset still in each key:
-    # all of it until the leg's first swing, eased out (smoothstep) over that swing's single support
+    stay: wp.array3d(dtype=float)  # [n, K, 2] share of the stance's sideways start offset (its width part) still in
+    # each leg's key: all of it until the leg's first swing, eased out (smoothstep) over that swing's single support
 
 
 @wp.func
@@ -306,10 +306,12 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     hip_abd, knee_flex, ankle_flex, ankle_inv (the swing correction's joints, in that order) and
     hip_rot; held_mask [5] which of those joints keep their correction after the swing;
     pitch_share, reach (of l1 + l2, the IK's farthest ankle). The start's offset from the rest pose (w.ease) is added to the planned
-    poses and eased out (smoothstep) over w.ease_s; that of the legs' hip_abd and ankle_inv over
-    each leg's first swing instead (tick.stay), so that a stance narrower or wider than the plan's
-    is not pushed to the plan's width with both feet down (the unloading foot slid, and its
-    reaction threw the CoM toward the first stance foot). Outputs: keys [n, C + 2, 2 K], per DOF (the C
+    poses and eased out (smoothstep) over w.ease_s. Of the legs' hip_abd and ankle_inv, only the
+    part that leans the legs (each leg's offset less the two legs' mean: the pelvis' place over the
+    feet) is; the width part (the mean) is eased out over each leg's first swing instead
+    (tick.stay), so that a stance narrower or wider than the plan's is not pushed to the plan's
+    width with both feet down (the unloading foot slid, and its reaction threw the CoM toward the
+    first stance foot). Outputs: keys [n, C + 2, 2 K], per DOF (the C
     planned ones, then the left and right shoulder_flex) the key times leads [K], then the
     values [K]; w.held, the correction each leg keeps (its held joints')."""
     i, k = wp.tid()
@@ -336,8 +338,9 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
         if swing == 1 - j:
             abd += sign * give
         keys[i, cols[j, 1], K + k] -= abd
-        for c in range(1, 5, 3):  # hip_abd and ankle_inv: their start offset eased out over the leg's first swing
-            keys[i, cols[j, c], K + k] += (tick.stay[i, k, j] - share) * w.ease[R, cols[j, c]]
+        for c in range(1, 5, 3):  # hip_abd and ankle_inv: the width part of their start offset (the legs' mean)
+            # eased out over the leg's first swing, the lean part (the rest) over ease as every other joint's
+            keys[i, cols[j, c], K + k] += (tick.stay[i, k, j] - share) * 0.5 * (w.ease[R, cols[0, c]] + w.ease[R, cols[1, c]])
         keys[i, cols[j, 4], K + k] -= lean
         rot = float(0.0)
         if swing == j:

@@ -41,8 +41,10 @@ below, H100). The corrections:
   side step"). After `stand` 0.3 / 1 / 3 s, 98.3 / 98.9 / 98.3 % of 1,024 walk 12 steps (71.4 /
   95.3 / 98.5 % without; H100); from the rest pose e starts at 0 (30 m: 99.7 % arrive, as
   without). A stance narrower or wider than the rest pose's keeps its legs' sideways offset
-  (hip_abd, ankle_inv) until each leg's first swing, which eases it out (docs/motions.md,
-  "Walking from a narrow stance");
+  (hip_abd, ankle_inv: the two legs' mean offset, the width part) until each leg's first swing,
+  which eases it out; the rest of their offset, which leans both legs the same way (the pelvis'
+  place over the feet), is eased out over ``ease`` with both feet down, as every other joint's
+  (docs/motions.md, "Walking from a narrow stance", "Walking after a turn: the lean eased");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk

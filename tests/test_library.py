@@ -1371,29 +1371,36 @@ def test_the_walks_weight_shift_follows_the_plans_com_place_from_the_right_foot(
 
 
 def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_sideways_offset(lib, ch):
-    """Two walkers, one started from the rest pose and one from a stance 3.4 cm narrower (both
-    hips and ankles adducted by 0.02 rad), then shown the same body (the rest pose, at rest):
-    - halfway through the weight shift, the narrow one's hip_abd and ankle_inv keys differ by its
-      start's offset (held whole: no leg has swung) and by the shift's feedback for its plan scaled
-      about its end, the pelvis sent (SHIFT_KP (shift - end) + SHIFT_KD vy) (1 - ratio) m further
-      toward the right foot (the left leg's keys by +that / (l1 + l2), the right's by -), ratio =
-      (e0 - end) / (shift(0) - end), e0 the CoM's sideways place from the right foot at the start,
-      each from the plan's rows and the start poses in float64; every other key the same;
+    """Two walkers, one started from the rest pose and one from a stance 3.4 cm narrower and
+    leaning (the left hip and ankle adducted by 0.03 rad, the right's by 0.01: a width part of
+    -0.02 rad, the legs' mean, and a lean part of -/+0.01, each leg's difference from it), then
+    shown the same body (the rest pose, at rest):
+    - halfway through the weight shift, the second one's hip_abd and ankle_inv keys differ by the
+      width part (held whole: no leg has swung), by the lean part times the share of the start's
+      offset still in the keys, 1 - smoothstep((t + lead) / ease), and by the shift's feedback for
+      its plan scaled about its end, the pelvis sent (SHIFT_KP (shift - end) + SHIFT_KD vy) (1 -
+      ratio) m further toward the right foot (the left leg's keys by +that / (l1 + l2), the
+      right's by -), ratio = (e0 - end) / (shift(0) - end), e0 the CoM's sideways place from the
+      right foot at the start, each from the plan's rows and the start poses in float64; every
+      other key the same;
     - halfway through the first swing (the left leg's), the stance leg's keys differ by the whole
-      offset and the swing leg's by it times 1 - smoothstep(u), u the share of the single support
-      gone at each key's time. (Before, the offset was eased out over `ease` with both feet
-      down, the unloading foot slid, and 8 % of 64 walked from that stance; docs/motions.md,
+      width part and the swing leg's by it times 1 - smoothstep(u), u the share of the single
+      support gone at each key's time; the lean part as above. (Before, the whole offset was
+      eased out over `ease` with both feet down, the unloading foot slid, and 8 % of 64 walked
+      from a stance 3.4 cm narrower; later the lean part was held until the first swings too,
+      and 85.9 % of 256 walked after a turn against 93.4 % with it eased; docs/motions.md,
       "Walking from a narrow stance".)"""
     from warpanim.dynamics import forward_kinematics
     from warpanim.motions.gait import DS, SHIFT
     from warpanim.motions.legs import centre_of_mass, segments
     from warpanim.motions.walk import LEADS, SETTLE, SHIFT_KD, SHIFT_KP, planned_steps
-    walk, n, by = lib["walk"], 2, -0.02
+    walk, n, by = lib["walk"], 2, {"l": -0.03, "r": -0.01}
+    width = 0.5 * (by["l"] + by["r"])
     params = {p.name: np.full(n, p.default, float) for p in walk.params}
-    lateral = ("hip_abd_l", "ankle_inv_l", "hip_abd_r", "ankle_inv_r")
     q0 = np.repeat(ch.rest_pose(), n, 0)
-    for dof in lateral:
-        q0[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]] += by
+    for dof in ("hip_abd", "ankle_inv"):
+        for side in "lr":
+            q0[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"{dof}_{side}")]]] += by[side]
     x0 = forward_kinematics(ch, q0).astype(float)
     e0 = centre_of_mass(ch, x0, np.zeros(n, int))[:, 1] - x0[:, ch.body_names.index("foot_r"), 1]
     r = walk.plans.get(ch, params["stride"], params["step"], planned_steps(params["steps"].astype(int)))[0]
@@ -1410,16 +1417,20 @@ def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_side
         walk.keys(np.zeros(n), state, params)
         state = MovementState(ch, rest, still, None, np.full(n, t), memo=state.memo)
         keys = walk.keys(np.full(n, t), state, params)
+        smooth = lambda u: u * u * (3.0 - 2.0 * u)  # noqa: E731
+        share = 1.0 - smooth(np.clip((t + LEADS) / params["ease"][0], 0.0, 1.0))
+        lean = {side: share * (by[side] - width) for side in "lr"}
         if t == t_shift:
             np.testing.assert_array_equal(state.kept("swing"), -1)
             g = grid(t)
-            lean = (SHIFT_KP * (shift[g] - end) + SHIFT_KD * vy[g]) * (ratio[0] - ratio[1]) / (l1 + l2)[0]
-            want = {"hip_abd_l": by + lean, "ankle_inv_l": by + lean, "hip_abd_r": by - lean, "ankle_inv_r": by - lean}
+            fb = (SHIFT_KP * (shift[g] - end) + SHIFT_KD * vy[g]) * (ratio[0] - ratio[1]) / (l1 + l2)[0]
+            held = {"l": width + fb, "r": width - fb}
         else:
             np.testing.assert_array_equal(state.kept("swing"), 0)
             u = np.clip((t + LEADS - plans.t0[r]) / ((1 - DS) * params["step"][0]), 0.0, 1.0)
-            stay = 1.0 - u * u * (3.0 - 2.0 * u)
-            want = {"hip_abd_l": by * stay, "ankle_inv_l": by * stay, "hip_abd_r": by, "ankle_inv_r": by}
+            held = {"l": width * (1.0 - smooth(u)), "r": width}
+        assert np.abs(lean["l"]).max() > 1e-3  # the lean part is still being eased out
+        want = {f"{dof}_{side}": held[side] + lean[side] for dof in ("hip_abd", "ankle_inv") for side in "lr"}
         for dof, (_, v) in keys.items():
             np.testing.assert_allclose(v[1] - v[0], want.get(dof, 0.0), rtol=1e-4, atol=2e-6, err_msg=f"{dof} at {t} s")
 
