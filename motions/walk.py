@@ -44,7 +44,8 @@ below, H100). The corrections:
   (hip_abd, ankle_inv: the two legs' mean offset, the width part) until each leg's first swing,
   which eases it out; the rest of their offset, which leans both legs the same way (the pelvis'
   place over the feet), is eased out over ``ease`` with both feet down, as every other joint's
-  (docs/motions.md, "Walking from a narrow stance", "Walking after a turn: the lean eased");
+  (docs/motions.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
+  eased");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk

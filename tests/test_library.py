@@ -1387,9 +1387,10 @@ def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_side
       width part and the swing leg's by it times 1 - smoothstep(u), u the share of the single
       support gone at each key's time; the lean part as above. (Before, the whole offset was
       eased out over `ease` with both feet down, the unloading foot slid, and 8 % of 64 walked
-      from a stance 3.4 cm narrower; later the lean part was held until the first swings too,
-      and 85.9 % of 256 walked after a turn against 93.4 % with it eased; docs/motions.md,
-      "Walking from a narrow stance".)"""
+      from a stance 3.4 cm narrower; then the whole sideways offset was held until the first
+      swings, and 85.9 % of 256 walked after a turn, against 93.4 % with its lean part eased;
+      docs/motions.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
+      eased".)"""
     from warpanim.dynamics import forward_kinematics
     from warpanim.motions.gait import DS, SHIFT
     from warpanim.motions.legs import centre_of_mass, segments
