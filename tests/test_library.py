@@ -585,10 +585,6 @@ def _jump_keys(crowd, t, q, qd, feet, left, down, params):
     from warpanim.motions.legs import REACH, SIDE_SIGN, centre_of_mass, segments
     from warpanim.motions.stand import MID_FOOT, balanced_pelvis, legs
     from warpanim.rotations import heading
-    def smooth(u):
-        u = np.clip(u, 0.0, 1.0)
-        return u * u * (3 - 2 * u)
-
     n = len(q)
     var = np.arange(n)
     p = {k: np.asarray(params[k], float) for k in ("depth", "crouch", "hold", "push", "land")}
@@ -600,13 +596,13 @@ def _jump_keys(crowd, t, q, qd, feet, left, down, params):
     u = (t[:, None] + LEADS) / ts[:, None]
     d, la = p["depth"][:, None], p["land"][:, None]
     push = np.clip((u - start[:, None]) / p["push"][:, None], 0.0, 1.0)
-    bend = d * smooth(u / p["crouch"][:, None])
+    bend = d * _smooth(u / p["crouch"][:, None])
     bend = np.where(u >= start[:, None], d * np.cos(0.5 * np.pi * push), bend)
     since = u - (down / ts)[:, None]
     air = (u >= off[:, None]) & (since < 0)
-    bend = np.where(air, AIR * smooth((u - off[:, None]) / 0.1), bend)
-    landing = np.where(since < ABSORB, AIR + (la - AIR) * smooth(since / ABSORB),
-                       la * (1 - smooth((since - ABSORB) / RECOVER)))
+    bend = np.where(air, AIR * _smooth((u - off[:, None]) / 0.1), bend)
+    landing = np.where(since < ABSORB, AIR + (la - AIR) * _smooth(since / ABSORB),
+                       la * (1 - _smooth((since - ABSORB) / RECOVER)))
     bend = np.where(since >= 0, landing, bend)
     l1, l2, hip_y = segments(crowd, var)
     L1, L2 = l1[:, None], l2[:, None]
@@ -1418,8 +1414,7 @@ def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_side
         walk.keys(np.zeros(n), state, params)
         state = MovementState(ch, rest, still, None, np.full(n, t), memo=state.memo)
         keys = walk.keys(np.full(n, t), state, params)
-        smooth = lambda u: u * u * (3.0 - 2.0 * u)  # noqa: E731
-        share = 1.0 - smooth(np.clip((t + LEADS) / params["ease"][0], 0.0, 1.0))
+        share = 1.0 - _smooth((t + LEADS) / params["ease"][0])
         lean = {side: share * (by[side] - width) for side in "lr"}
         if t == t_shift:
             np.testing.assert_array_equal(state.kept("swing"), -1)
@@ -1429,7 +1424,7 @@ def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_side
         else:
             np.testing.assert_array_equal(state.kept("swing"), 0)
             u = np.clip((t + LEADS - plans.t0[r]) / ((1 - DS) * params["step"][0]), 0.0, 1.0)
-            held = {"l": width * (1.0 - smooth(u)), "r": width}
+            held = {"l": width * (1.0 - _smooth(u)), "r": width}
         assert np.abs(lean["l"]).max() > 1e-3  # the lean part is still being eased out
         want = {f"{dof}_{side}": held[side] + lean[side] for dof in ("hip_abd", "ankle_inv") for side in "lr"}
         for dof, (_, v) in keys.items():
