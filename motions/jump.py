@@ -15,7 +15,7 @@ velocity times sqrt(h / g)), hip width apart. The trunk leans forward by half th
 that the pelvis goes back and the ankles need less dorsiflexion; chosen when their limit was 0.44
 rad, now 0.61). The landing is found from the contacts: a foot that touches after both have left
 the ground (or, if the body never leaves it, 0.1 s after the planned take-off). The arms are not
-keyed: swinging them as the keyed jump did pitched the body back (docs/motions.md has what was
+keyed: swinging them as the keyed jump did pitched the body back (docs/motions-log.md has what was
 measured).
 
 Its times (``crouch``, ``hold``, ``push``, and the law's own: the flight's and the landing's)
@@ -28,7 +28,7 @@ scale 1.05; made similar, all 256 (CPU); of 1,024 on an H200, 99.8 % against 88.
 (capability.py's jump; RESULTS.md, 2026-12-24). The landing's damping, land_kd (0.15 s), is above
 the push's kd (0.1 s): with kd there too, a body that took off moving back (the second jump of
 ``jump_twice``) kept drifting back through its landing, past the heels; with it, 98.8 % of 1,024
-land both jumps of ``jump_twice`` and stand, against 94.1 % (H200; docs/motions.md).
+land both jumps of ``jump_twice`` and stand, against 94.1 % (H200; docs/motions-log.md).
 
 The keys are made in one Warp kernel on the simulation's device (kernels/jump.py, float32: the
 state gathered there, its contacts included, the bodies and the CoM from
@@ -42,7 +42,7 @@ the numpy; the jump sweep (benchmarks/sweep.py, 16,384 variants) 2,244 variants 
 Why not keys: the keyed jump this replaces (same parameters) did not leave the ground. At 1 rad
 of crouch an upright pelvis over the feet needs about 0.5 rad of ankle dorsiflexion, more than
 the ankle then had, so the feet tipped onto their heels; and a push of 0.15 s asked the knees
-for about their vmax at take-off, where Hill's curve leaves them no force. docs/motions.md has
+for about their vmax at take-off, where Hill's curve leaves them no force. docs/motions-log.md has
 the numbers.
 """
 

@@ -22,7 +22,7 @@ what changes:
 They replace keyed versions (the same poses as keys for the joints, the legs held where the keys
 put them), which toppled a standing humanoid: of 4 of body scale 0.9 to 1.1, each standing 1 s,
 the movement at its defaults, then standing 2 s (CPU), none stayed up for any of the three;
-docs/motions.md has the measurements, benchmarks/capability.py (``--only postures``) the
+docs/motions-log.md has the measurements, benchmarks/capability.py (``--only postures``) the
 capability at scale.
 
 The keys are made in one Warp kernel on the simulation's device (kernels/posture.py, float32),

@@ -4,7 +4,7 @@ postures are (posture.py).
 
 The seat is a contact box of the scene behind the character, its top `height` m above the
 ground (0.44 m: about knee height), its front edge about 0.1 m (times the body scale) behind the
-ankles, as a chair stands behind a person about to sit (docs/motions.md).
+ankles, as a chair stands behind a person about to sit (docs/motions-log.md).
 
 * ``sit_down`` squats, balanced over the feet, until the hips are just above the seat (the
   pelvis pitched forward, the spine flexed and the arms reaching forward on the way, the CoM's

@@ -18,7 +18,7 @@ rest, in the proportions 18 : 40 : 18; at the default time, 2.8 s, the parts tak
 5. the goal moves back between the feet;
 
 and then ``settle`` s held there, for the CoM to come to rest (since 2026-12-24; a walk started
-while it still swung fell more often: docs/motions.md, "Walking after a turn or a side step").
+while it still swung fell more often: docs/motions-log.md, "Walking after a turn or a side step").
 
 A foot that is not swinging is posed where it is, so that the legs do not push against each
 other through the ground; while a foot swings the inverse dynamics leaves its contact out
@@ -36,7 +36,7 @@ and 10 % of 1.6 s none. The swings are capped in time because a long one failed:
 swings at 12 % (0.7 s) 7 of 8 stood, capped 8. benchmarks/capability.py (``--only postures``) has
 the capability over the parameters' domains. They replace keyed versions (hip abduction and knee
 bends as keys, with no weight shift), which toppled a standing humanoid: of 4 of body scale 0.9 to
-1.1, none stayed up (docs/motions.md).
+1.1, none stayed up (docs/motions-log.md).
 
 The keys are made in one Warp kernel on the simulation's device (kernels/side_step.py,
 float32), from the state gathered there and the feet's places at the start kept there, and

@@ -48,7 +48,7 @@ from .legs import (JOINTS, REACH, SIDE_SIGN, centre_of_mass, columns, leg_ik, le
 
 LEGS = tuple(f"{j}_{s}" for s in "lr" for j in JOINTS)
 HIP_ROT = ("hip_rot_l", "hip_rot_r")  # keyed 0 by stand, the postures and the side steps, as the legs' closed form
-# (legs.py) takes them: a walk turns them for its heading and leaves them turned (docs/motions.md, "After a walk");
+# (legs.py) takes them: a walk turns them for its heading and leaves them turned (docs/motions-log.md, "After a walk");
 # the jump leaves them as it finds them (0 after stand)
 MID_FOOT = np.array([0.05, 0.0, 0.0])  # m in the foot's frame (body scale 1): the middle of the sole
 LEAD = 0.04  # s: how far ahead of now each tick's key lies

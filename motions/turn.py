@@ -13,7 +13,7 @@ balanced over the feet as ``stand`` is:
 5. the goal moves back between the feet, and the pelvis turns the other half;
 
 and then ``settle`` s held there, for the CoM to come to rest between the feet (a walk started
-while it still swung fell; docs/motions.md, "Walking after a turn or a side step").
+while it still swung fell; docs/motions-log.md, "Walking after a turn or a side step").
 
 The pelvis turns (a smoothstep in each of parts 3 and 5) while both feet are down, so that no
 single foot has to hold the turn by friction. The legs are posed in closed form for it
@@ -27,7 +27,7 @@ angle from the pelvis before the pelvis follows.
 Swings of side_step.py's length (12 % of the time, at most 0.34 s) turned the swing foot so fast
 that it landed turned further than asked, and the stance foot slipped round: 64 humanoids turned
 by 0.5 rad ended facing 0.14 rad (sd 0.11) further round; with these, -0.003 rad (sd 0.04; CPU;
-docs/motions.md). Of 1,024 humanoids of body scale 0.85 to 1.15 (H100, `stand` 1 s before and 2 s
+docs/motions-log.md). Of 1,024 humanoids of body scale 0.85 to 1.15 (H100, `stand` 1 s before and 2 s
 after), 100 % stand at the defaults and 99.7 % over the domains, facing the angle asked within
 0.032 rad on average (0.041 before the settle; benchmarks/capability.py --only postures
 --postures turn). It replaces a keyed turn (hip_rot, hip_flex and knee_flex as keys, the weight
@@ -51,7 +51,7 @@ from warpanim.params import Param
 from .side_step import Steps, step_params
 
 SWING = 0.25, 0.6  # each swing takes this share of time, at most this long (s): side_step.py's 0.12 and 0.34 s
-# turned the swing foot too fast; it landed turned 0.15 rad too far on average (docs/motions.md)
+# turned the swing foot too fast; it landed turned 0.15 rad too far on average (docs/motions-log.md)
 
 
 class Turn(Steps):

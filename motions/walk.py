@@ -37,21 +37,21 @@ below, H100). The corrections:
   about it by the walker's start over the plan's, and so is its velocity. Without the feedback
   the shift was played blind and was hypersensitive to the stance it started from: with the
   feet 1.7 cm closer than in the rest pose, 28 % of 64 walked (97 % with it), and right after a
-  turn none (97 % with it and the turn's settle; docs/motions.md, "Walking after a turn or a
+  turn none (97 % with it and the turn's settle; docs/motions-log.md, "Walking after a turn or a
   side step"). After `stand` 0.3 / 1 / 3 s, 98.3 / 98.9 / 98.3 % of 1,024 walk 12 steps (71.4 /
   95.3 / 98.5 % without; H100); from the rest pose e starts at 0 (30 m: 99.7 % arrive, as
   without). A stance narrower or wider than the rest pose's keeps its legs' sideways offset
   (hip_abd, ankle_inv: the two legs' mean offset, the width part) until each leg's first swing,
   which eases it out; the rest of their offset, which leans both legs the same way (the pelvis'
   place over the feet), is eased out over ``ease`` with both feet down, as every other joint's
-  (docs/motions.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
+  (docs/motions-log.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
   eased");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
   allowed to roll on) makes the ground push the CoM back, where holding it level turns it
   against the fall and the ground pushes the CoM out (SIMBICON's stance hip, which levels the
-  torso in the world, lost pushes at every gain tried; docs/motions.md, "The stance hip gives
+  torso in the world, lost pushes at every gain tried; docs/motions-log.md, "The stance hip gives
   way");
 * lateral foot placement (SIMBICON's swing-hip law, its velocity term): the swing foot lands
   ``kf`` s times that velocity error farther out on the side the body drifts to (m, ramped in
@@ -66,7 +66,7 @@ below, H100). The corrections:
   beyond it, or hangs short of the ground. (Against the swing hip's abduction turned by 0.3 and
   0.6 rad s/m and back by the pelvis' roll, which it replaces: of 256 walks pushed by 100 N,
   45.3 against 41.0 % upright; for the pelvis' whole tilt and yaw 47.3 %, but 4 of 256 walks
-  fall within 20 s against none; CPU; docs/motions.md, "The swing leg in the world".)
+  fall within 20 s against none; CPU; docs/motions-log.md, "The swing leg in the world".)
 * the swing's sideways correction held: once its swing ends, a leg keeps the correction of its
   hip_abd and ankle_inv (HELD), decaying with a time constant of SWING_HOLD (0.08 s). Before,
   the correction ended with the swing and the keys jumped back at the touch-down; a foot placed
@@ -75,7 +75,7 @@ below, H100). The corrections:
   shortened the steps, and slow gaits fell short of their distance. And the placement moves
   the swing foot at most CROSS_MAX (0.08 m times the body scale) toward the stance side: beyond
   that, a crossover sends the hip's adduction to its limit and the foot hangs off the ground.
-  (Of 256 walks pushed with 100 N, 53.9 against 45.3 % upright; docs/motions.md, "The swing's
+  (Of 256 walks pushed with 100 N, 53.9 against 45.3 % upright; docs/motions-log.md, "The swing's
   correction held".)
 * heading: the swing hip_rot turns the swing foot, as it swings, to land facing the walk's
   heading, and the stance hip_rot turns the pelvis toward the heading over the stance foot

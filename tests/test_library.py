@@ -757,7 +757,7 @@ def test_a_walk_starts_from_a_narrow_or_wide_stance_and_after_a_turn_or_a_side_s
     weight shift had feedback and the turn settled, 25 % of 64 walked from a stance 1.7 cm
     narrower and none after the turn; before the shift was made to start where the CoM does and
     the legs kept their sideways offset until their first swing, 8 % of 64 walked from 3.4 cm
-    narrower and 53 % after step_left; docs/motions.md.)"""
+    narrower and 53 % after step_left; docs/motions-log.md.)"""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
@@ -943,7 +943,7 @@ def test_stand_ups_first_tick_keeps_the_pose_it_starts_from(lib, ch):
     assert all(tuple(r) in ((K.LEANING, 1e9), (0.0, 0.0)) for r in record[:, 4:]), record[:, 4:]
 
 
-SEAT_GAP = 0.12  # m at body scale 1: the seat's front edge behind the ankles in the tests (docs/motions.md)
+SEAT_GAP = 0.12  # m at body scale 1: the seat's front edge behind the ankles in the tests (docs/motions-log.md)
 
 
 def _seated_crowd(scales, device, gap=SEAT_GAP):
@@ -1341,7 +1341,7 @@ def test_the_walks_weight_shift_follows_the_plans_com_place_from_the_right_foot(
     pelvis were sent (SHIFT_KP de + SHIFT_KD dv) m back to the right: the left leg's by +x, the
     right's by -x, x that over l1 + l2; every other key the same. (Before, the shift was played
     from the plan with no feedback at all, and a stance 1.7 cm narrower than the rest pose's left
-    28 % of walkers up; docs/motions.md.)"""
+    28 % of walkers up; docs/motions-log.md.)"""
     from warpanim.dynamics import forward_kinematics
     from warpanim.motions.gait import SHIFT
     from warpanim.motions.legs import centre_of_mass, segments
@@ -1385,7 +1385,7 @@ def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_side
       eased out over `ease` with both feet down, the unloading foot slid, and 8 % of 64 walked
       from a stance 3.4 cm narrower; then the whole sideways offset was held until the first
       swings, and 85.9 % of 256 walked after a turn, against 93.4 % with its lean part eased;
-      docs/motions.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
+      docs/motions-log.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
       eased".)"""
     from warpanim.dynamics import forward_kinematics
     from warpanim.motions.gait import DS, SHIFT
@@ -1521,7 +1521,7 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
 
 
 def test_the_push_oracles_hooks_still_apply_to_the_walk():
-    """benchmarks/push_oracle/hooks.patch (the oracle's hooks, docs/motions.md) applies to the
+    """benchmarks/push_oracle/hooks.patch (the oracle's hooks, docs/motions-log.md) applies to the
     installed walk, so the oracle's command still runs; and the copy it makes has the hooks."""
     import importlib.util
     path = pathlib.Path(__file__).parents[1] / "benchmarks" / "push_oracle" / "oracle.py"

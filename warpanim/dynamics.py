@@ -112,7 +112,7 @@ def zmp(ch: Character, q, qd, qdd, ground_z: float = 0.0, device=None) -> np.nda
     needs (the free root's rows of inverse dynamics, nothing else acting) has no horizontal
     moment. At rest it is the centre of mass' projection. A motion can be carried by the ground
     only where this point lies in the support polygon (Vukobratovic); a walker's plan that keeps
-    it there for a point-mass model may not for the full body, whose legs swing (docs/motions.md).
+    it there for a point-mass model may not for the full body, whose legs swing (docs/motions-log.md).
     """
     free = _free_joint(ch)
     if free is None:

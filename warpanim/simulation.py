@@ -57,7 +57,7 @@ class ContactParams:
     tangent_stiffness: float = 1.0e5  # N/m, stiction spring
     tangent_damping: float = 200.0  # N s/m
     # the normal damping made implicit in the step (kernels/dynamics.py, contact_damping): stable
-    # at any damping on light segments (docs/motions.md, "The contact's damping made implicit")
+    # at any damping on light segments (docs/motions-log.md, "The contact's damping made implicit")
     implicit_damping: bool = True
     ground: bool = True  # the plane z = ground_z
     ground_z: float = 0.0

@@ -1,5 +1,5 @@
 """What any setting of the walk's terms reaches against a push: an oracle (an experiment, not a benchmark
-of the library's code). docs/motions.md, "What any setting of the walk's terms reaches against 350 N".
+of the library's code). docs/motions-log.md, "What any setting of the walk's terms reaches against 350 N".
 
     python benchmarks/push_oracle/oracle.py [--device cuda:0] [--dirs 0,45,...] [--phases 0,1]
         [--scales 0.85,1.0,1.15] [--force 350] [--n 64] [--iters 8] [--seed 0] [--no-results]

@@ -14,7 +14,7 @@ Sources
   larger than the 20 degrees of non-weight-bearing tables, and the two measures correlate only
   moderately (Rabin et al. 2015, J. Athl. Train. 50(1), 30-35). A joint limit stands for where
   the tissues stop the joint, and the walk's late stance at long strides loads the ankle there
-  (at 25 degrees its stance foot rolled onto its toe edge and spun; docs/motions.md).
+  (at 25 degrees its stance foot rolled onto its toe edge and spun; docs/motions-log.md).
 * Peak joint torques: maximum voluntary isometric torques of young adult men, e.g.
   Anderson, Madigan & Nussbaum (2007) for hip, knee and ankle, Harbo et al. (2012) and
   Kumar (2004) for the upper body and trunk. They become each DOF's muscle strength through
