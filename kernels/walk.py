@@ -70,7 +70,6 @@ class Walkers:
     ease: wp.array2d(dtype=float)  # [R, C] rad: the pose at the start less the rest pose, eased out
     ease_s: wp.array(dtype=float)  # [R] s: over this time
     e0: wp.array(dtype=float)  # [R] m: the CoM's sideways place from the right foot at the start (walk frame)
-    a0: wp.array(dtype=float)  # [R] m: the CoM's lead at the start on the plan's CoM from the feet (along the heading)
 
 
 @wp.struct
@@ -163,8 +162,8 @@ def start_walkers_kernel(rows: wp.array(dtype=int), plan: wp.array(dtype=int), s
                          real: wp.array2d(dtype=float), state: wp.array2d(dtype=float), qcols: wp.array(dtype=int),
                          rest: wp.array(dtype=float), w: Walkers):
     """Launched over the n instances that start walking: their records (rows [n] their numbers),
-    from plan [n], steps [n] and real [n, 14] (goal, origin X, Y, scale, l1, l2, kd, kf,
-    recover, sway, arms, ease, e0, a0); the clock, footing and held correction at 0; w.ease, their pose
+    from plan [n], steps [n] and real [n, 13] (goal, origin X, Y, scale, l1, l2, kd, kf,
+    recover, sway, arms, ease, e0); the clock, footing and held correction at 0; w.ease, their pose
     at the start (state [n, >= nq]: q's columns; qcols [C] those of the plan's DOFs) less the
     rest pose the plans start from (rest [C], rad)."""
     i = wp.tid()
@@ -185,7 +184,6 @@ def start_walkers_kernel(rows: wp.array(dtype=int), plan: wp.array(dtype=int), s
     w.arms[R] = real[i, 10]
     w.ease_s[R] = real[i, 11]
     w.e0[R] = real[i, 12]
-    w.a0[R] = real[i, 13]
     w.clock[R] = 0.0
     w.ticked[R] = 0.0
     w.footing[R] = 0.0
@@ -205,8 +203,7 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     and its velocity (m, m/s, world), as wa.dynamics.body_motion_on_device gives them; leads [K] s, the
     keys' times ahead. Outputs: tick; w's clock, ticked and footing advanced (motions/walk.py,
     Walk: the clock runs at 1 - lag / clock_tau, within 0.5 to 1.5, lag from the CoM's progress
-    along the heading (from its start moved back by w.a0 times smoothstep(t / w.ease_s)) against
-    the plan's at the clock, less the stance foot's lead on the plan's
+    along the heading against the plan's at the clock, less the stance foot's lead on the plan's
     footfalls followed over the single supports at 1 / footing_tau per s; never more than
     max_lead ahead of t nor max_lag behind, and at twice the rate after the last step)."""
     i = wp.tid()
@@ -215,10 +212,8 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     ts = wp.sqrt(s)  # the plan's time scale
     now, ticked = t[i], w.ticked[R]
     dt = now - ticked
+    origin = w.origin[R]
     fwd = wp.vec2(wp.cos(goal), wp.sin(goal))
-    # the CoM's progress is taken from its start moved back, as the keys ease the start's pose into the
-    # plan's, by its lead there on the plan's CoM from the feet
-    origin = w.origin[R] - fwd * (w.a0[R] * smooth(wp.clamp(now / wp.max(w.ease_s[R], 1.0e-6), 0.0, 1.0)))
     side = wp.vec2(-wp.sin(goal), wp.cos(goal))  # the walk frame's left
     c = wp.vec2(com[i, 0], com[i, 1])
     # the clock

@@ -99,14 +99,7 @@ as after a forward push, is not a lag (followed at once, fewer forward pushes we
 The clock is at most MAX_LEAD ahead of the movement's time, so that a body pushed forward steps
 sooner (held to the movement's time, 75 % of 32 survived a forward push of 100 N, against 91 %;
 of 256 pushed walks, 35.9 against 41.0 %), and at most MAX_LAG behind it; after the last step it
-runs at twice the rate, so that the walk still ends standing at its nominal duration. The CoM's
-progress is taken from where it started, moved back over ``ease`` (a smoothstep, as the keys
-ease the start's pose into the plan's) by its lead at the start on where the plan has the CoM
-over the feet: `stand` leans the CoM over the middle of the feet, 3 to 5 cm further ahead than
-the rest pose the plans start from, and as the ease took it back, the clock read that as a lag
-and slowed the shift and the first steps (without it, 93.4 % of 256 walked 12 steps after
-`turn`, and 97.3 / 99.6 / 98.0 % after 0.3 / 1 / 3 s of `stand`; with it, 97.7 % and 99.6 / 100
-/ 99.6 %; CPU).
+runs at twice the rate, so that the walk still ends standing at its nominal duration.
 
 A tick runs on the simulation's device, in two Warp kernels (kernels/walk.py, float32), from
 the state gathered there (MovementState.on_device) and one launch's bodies and CoM
@@ -173,7 +166,7 @@ WALKER_FIELDS = (("plan", int, ()), ("steps", int, ()), ("goal", float, ()), ("o
                  ("scale", float, ()), ("l1", float, ()), ("l2", float, ()), ("kd", float, ()), ("kf", float, ()),
                  ("recover", float, ()), ("sway", float, ()), ("arms", float, ()), ("clock", float, ()),
                  ("ticked", float, ()), ("footing", float, ()), ("held", float, (2, len(LEADS), len(JOINTS))),
-                 ("ease", float, (len(DOFS),)), ("ease_s", float, ()), ("e0", float, ()), ("a0", float, ()))
+                 ("ease", float, (len(DOFS),)), ("ease_s", float, ()), ("e0", float, ()))
 TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), ("u", float, ()),
                ("lean", float, ()), ("roll", float, ()), ("roll_rate", float, ()), ("land", float, ()),
                ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()), ("place", float, ()),
@@ -315,8 +308,7 @@ class Walk(ElementaryMovement):
         n, dev = len(state.rows), resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(state.character, state.on_device(), device=dev)
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
-            feet = x.numpy()[:, [state.ch.body_names.index(f"foot_{s}") for s in "lr"], :2].astype(float)
-            self._start(state, params, com.numpy()[:, :2].astype(float), feet)
+            self._start(state, params, com.numpy()[:, :2].astype(float), x.numpy()[:, state.ch.body_names.index("foot_r"), :2])
         times = device_array(np.broadcast_to(t, n), dev)
         tick, walkers, rows = self._tick(times, state, x, com)
         keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
@@ -327,24 +319,20 @@ class Walk(ElementaryMovement):
         state.keep("swing", tick.swing.numpy())  # for lifted, which the scheduler asks next
         return PackedKeys(DOFS + ARM_DOFS, keys)
 
-    def _start(self, state, params, com, feet):
+    def _start(self, state, params, com, right):
         """The walker records of state's instances, starting with their CoM at com [n, 2] and
-        their feet at feet [n, 2 (left, right), 2] (m, world XY): their plans, the heading (their
-        pelvis'), the CoM's sideways place from the right foot, its lead on the plan's CoM from the
-        feet along the heading, and their parameters."""
+        their right foot at right [n, 2] (m, world XY): their plans, the heading (their pelvis'),
+        the CoM's sideways place from that foot, and their parameters."""
         ch, chv, n = state.ch, state.character, len(state.rows)
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
         plan = self.plans.get(chv, params["stride"], params["step"], planned_steps(steps))
         l1, l2, _ = segments(ch, var)
         goal = heading(state.q[:, 3:7])
-        right = feet[:, 1]
         e0 = np.cos(goal) * (com[:, 1] - right[:, 1]) - np.sin(goal) * (com[:, 0] - right[:, 0])
-        lead = com - feet.mean(1)
-        a0 = np.cos(goal) * lead[:, 0] + np.sin(goal) * lead[:, 1] + self.plans.foot0[plan] * ch.body_scale[var]
         real = np.stack([goal, com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
                         + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
-                                                                                     "arms", "ease")] + [e0, a0], 1)
+                                                                                     "arms", "ease")] + [e0], 1)
         dev = resolve_device(state.device)
         qcols = _qpos_columns(ch)
         wp.launch(start_walkers_kernel, dim=n, device=dev,

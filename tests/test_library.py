@@ -1520,45 +1520,6 @@ def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
     np.testing.assert_allclose(state.kept("ticked"), t)
 
 
-def test_the_walks_clock_measures_progress_from_the_plans_com_over_the_feet_once_eased(lib, ch):
-    """A walk's plan starts with its CoM where the rest pose has it over the feet; a walker
-    whose CoM starts a0 m further ahead of its feet (the trunk bent forward, as after `stand`,
-    which leans the CoM over the middle of the feet) is eased into that pose over ``ease``. Its
-    clock takes the CoM's progress from the start CoM moved back by a0 times smoothstep(t /
-    ease), so that the CoM going back over the feet with the ease is not taken for a lag: its
-    clock runs by 1 - lag / CLOCK_TAU with the lag a0 smoothstep(t / ease) T / half less than
-    that of a walker started from the rest pose with its CoM where it was, a0 from the start
-    poses in float64. (Before, after `turn`, whose stance leaves the CoM 4.7 cm ahead of the
-    ankles' middle at scale 1, 93.4 % of 256 walked, and 97.7 % with it; docs/motions-log.md,
-    "Walking after a turn: the CoM's lead on the plan eased".)"""
-    from warpanim.dynamics import forward_kinematics
-    from warpanim.motions.legs import centre_of_mass
-    from warpanim.motions.walk import CLOCK_TAU, planned_steps
-    walk, n = lib["walk"], 2
-    params = {p.name: np.full(n, p.default, float) for p in walk.params}
-    q0 = np.repeat(ch.rest_pose(), n, 0)
-    q0[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index("spine_flex")]]] += 0.15  # the trunk bent forward
-    x0 = forward_kinematics(ch, q0).astype(float)
-    com0 = centre_of_mass(ch, x0, np.zeros(n, int))
-    feet = 0.5 * (x0[:, ch.body_names.index("foot_l"), :2] + x0[:, ch.body_names.index("foot_r"), :2])
-    r = walk.plans.get(ch, params["stride"], params["step"], planned_steps(params["steps"].astype(int)))
-    a0 = com0[:, 0] - feet[:, 0] + walk.plans.foot0[r]  # the walk heads +x
-    assert abs(a0[0]) < 1e-5 and a0[1] > 0.01
-    state = MovementState(ch, q0, np.zeros((n, ch.nv)), None, np.zeros(n))
-    walk.keys(np.zeros(n), state, params)
-    np.testing.assert_allclose(state.kept("a0"), a0, atol=2e-6)
-    t_last, t = 0.74, 0.75  # s: half the ease, in the settle before the shift: the plan has not moved
-    state.keep("clock", np.full(n, t_last))
-    state.keep("ticked", np.full(n, t_last))
-    f = lambda a: wp.array(a.astype(np.float32), dtype=float, device=state.device)  # noqa: E731
-    walk._tick(f(np.full(n, t)), state, f(x0), f(np.concatenate([com0, np.zeros((n, 3))], 1)))
-    P = walk.plans
-    lag = -a0 * _smooth(t / params["ease"]) * P.T[r] / P.half[r]
-    got = state.kept("clock")
-    np.testing.assert_allclose(got[1] - got[0], (t - t_last) * (lag[0] - lag[1]) / CLOCK_TAU, atol=1e-6)
-    assert got[1] - got[0] > 1e-4  # the trunk's lead makes the clock run faster there, not slower
-
-
 def test_the_push_oracles_hooks_still_apply_to_the_walk():
     """benchmarks/push_oracle/hooks.patch (the oracle's hooks, docs/motions-log.md) applies to the
     installed walk, so the oracle's command still runs; and the copy it makes has the hooks."""
