@@ -63,8 +63,9 @@
   the device, Simulation.outcomes): the highest strain (at most 1, so no muscle pulls more than
   StrainF * VFC) and the fastest strain change in one step as a share of its rise / fall rate
   (at most 1: StrainSpd).
-Prints the tables, writes benchmarks/capability.png (matplotlib, when installed) and appends to
-benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking, >= 95 % push survival.
+Prints the tables, writes a plot per plotted section, benchmarks/capability_<section>_<device>_<UTC
+time>.png (matplotlib, when installed; named by the run, so that each RESULTS.md entry keeps its
+own), and appends to benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking, >= 95 % push survival.
 """
 
 from __future__ import annotations
@@ -557,25 +558,26 @@ def main(argv=None):
                   f"strain {comp.worst:.4f} (limit 1: StrainF x VFC), fastest strain change {comp.worst_rate:.4f} of "
                   "its rise / fall rate (limit 1: StrainSpd)."]
     lines += ["", f"Wall time: {time.perf_counter() - t0:.0f} s."]
-    png = None if args.no_results else _plot(plots, pathlib.Path(__file__).with_name("capability.png"))
-    if png:
-        lines += ["", f"![capability]({png.name})"]
+    tag = f"{'cuda' if wp.get_device(dev).is_cuda else 'cpu'}_{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    for png in [] if args.no_results else _plot(plots, pathlib.Path(__file__).parent, tag):
+        lines += ["", f"![{png.stem}]({png.name})"]
     name = wp.get_device(dev).name if wp.get_device(dev).is_cuda else f"CPU (the step in up to {cpu_count()} threads)"
     report("capability", name, "capability.py", argv, "the built-in humanoid with the motion library (issue 5).",
            lines, not args.no_results)
 
 
-def _plot(plots, path):
+def _plot(plots, folder, tag):
+    """One PNG per plotted section in folder (capability_<section>_<tag>.png, each written to a
+    temporary file and renamed); the paths written ([] without matplotlib)."""
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        return None
-    if not plots:
-        return None
-    fig, axes = plt.subplots(1, len(plots), figsize=(4.5 * len(plots), 3.5), squeeze=False)
-    for ax, (kind, data) in zip(axes[0], plots.items()):
+        return []
+    paths = []
+    for kind, data in plots.items():
+        fig, ax = plt.subplots(figsize=(4.5, 3.5))
         if kind == "stance":
             for sigma, fb, keys in data:
                 for share, label, style in ((fb, "stand", "-"), (keys, "keys only", ":")):
@@ -590,12 +592,14 @@ def _plot(plots, path):
             ax.set(xlabel="gait phase (quarter of a cycle)", ylabel="direction (x 45 deg)",
                    title=f"{TARGET_N:g} N x {PUSH_S:g} s push")
             fig.colorbar(im, ax=ax, label="upright (%)")
-    fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    tmp.replace(path)
-    plt.close(fig)
-    return path
+        fig.tight_layout()
+        path = folder / f"capability_{kind}_{tag}.png"
+        tmp = path.with_suffix(".tmp.png")
+        fig.savefig(tmp, dpi=90)
+        tmp.replace(path)
+        plt.close(fig)
+        paths.append(path)
+    return paths
 
 
 if __name__ == "__main__":
