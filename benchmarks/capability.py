@@ -65,7 +65,8 @@
   (at most 1: StrainSpd).
 Prints the tables, writes a plot per plotted section, benchmarks/capability_<section>_<device>_<UTC
 time>.png (matplotlib, when installed; named by the run, so that each RESULTS.md entry keeps its
-own), and appends to benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking, >= 95 % push survival.
+own), and appends to benchmarks/RESULTS.md. Targets: 100 % standing at 60 s, >= 99 % walking,
+>= 95 % push survival.
 """
 
 from __future__ import annotations
