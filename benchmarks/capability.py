@@ -559,10 +559,11 @@ def main(argv=None):
                   f"strain {comp.worst:.4f} (limit 1: StrainF x VFC), fastest strain change {comp.worst_rate:.4f} of "
                   "its rise / fall rate (limit 1: StrainSpd)."]
     lines += ["", f"Wall time: {time.perf_counter() - t0:.0f} s."]
-    tag = f"{'cuda' if wp.get_device(dev).is_cuda else 'cpu'}_{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    device = wp.get_device(dev)
+    tag = f"{'cuda' if device.is_cuda else 'cpu'}_{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
     for png in [] if args.no_results else _plot(plots, pathlib.Path(__file__).parent, tag):
         lines += ["", f"![{png.stem}]({png.name})"]
-    name = wp.get_device(dev).name if wp.get_device(dev).is_cuda else f"CPU (the step in up to {cpu_count()} threads)"
+    name = device.name if device.is_cuda else f"CPU (the step in up to {cpu_count()} threads)"
     report("capability", name, "capability.py", argv, "the built-in humanoid with the motion library (issue 5).",
            lines, not args.no_results)
 
