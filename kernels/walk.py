@@ -2,9 +2,10 @@
 ``walk_tick_kernel`` over instances (the walk's clock, the swing, the velocity error, the
 pelvis' roll and heading: what each instance needs this tick, from the state, its walker
 record and the plan), then ``walk_keys_kernel`` over instances and key times (the plan's poses
-with the walk's corrections: lateral balance, the stance hip giving way to the roll, heading,
-the swing leg in the world and its held correction, arm swing), written as
-Simulation.upload_keys packs keys, for the spline fit on the device.
+with the walk's corrections: lateral balance, fore-aft balance before the first step, the
+stance hip giving way to the roll, heading, the swing leg in the world and its held
+correction, arm swing), written as Simulation.upload_keys packs keys, for the spline fit on
+the device.
 
 Angles in rad, lengths in m, times in s. Plan tables (``WalkPlans``, for P plans on a grid of
 ``dt`` s, G points): the plan's poses Q [P, G, C] of the walk's C = len(walk.DOFS) planned
@@ -87,6 +88,8 @@ class WalkLaws:
     swing_hold: float  # s
     shift_kp: float  # over the weight shift: the pelvis moved by -shift_kp times the CoM's place error
     shift_kd: float  # s, and by -shift_kd times its sideways velocity error
+    fore_kp: float  # over the weight shift: the pelvis moved back by fore_kp times the CoM's lead on the plan's
+    fore_kd: float  # s, and by fore_kd times its forward velocity's
     foot_l: int  # body numbers (x's second axis)
     foot_r: int
     thigh_l: int
@@ -102,6 +105,7 @@ class WalkTick:
     walking: wp.array(dtype=int)  # [n] 1 once the steps have begun
     u: wp.array(dtype=float)  # [n] share of the single support gone
     lean: wp.array(dtype=float)  # [n] rad: the stance legs' hip_abd and ankle_inv turned by -lean (left), +lean (right)
+    fore: wp.array(dtype=float)  # [n] rad: before the first step, both legs' hip_flex turned by +fore, ankle_flex by -fore
     roll: wp.array(dtype=float)  # [n] rad: the pelvis' roll (left side up)
     roll_rate: wp.array(dtype=float)  # [n] rad/s
     land: wp.array(dtype=float)  # [n] rad: the swing hip_rot's turn at the touch-down
@@ -160,16 +164,17 @@ def wrap(a: float):
 @wp.kernel
 def start_walkers_kernel(rows: wp.array(dtype=int), plan: wp.array(dtype=int), steps: wp.array(dtype=int),
                          real: wp.array2d(dtype=float), state: wp.array2d(dtype=float), qcols: wp.array(dtype=int),
-                         rest: wp.array(dtype=float), w: Walkers):
+                         rest: wp.array2d(dtype=float), w: Walkers):
     """Launched over the n instances that start walking: their records (rows [n] their numbers),
     from plan [n], steps [n] and real [n, 13] (goal, origin X, Y, scale, l1, l2, kd, kf,
     recover, sway, arms, ease, e0); the clock, footing and held correction at 0; w.ease, their pose
     at the start (state [n, >= nq]: q's columns; qcols [C] those of the plan's DOFs) less the
-    rest pose the plans start from (rest [C], rad)."""
+    pose each one's plan is eased from (rest [n, C], rad: the rest pose, and the lean of a plan
+    that starts with the CoM ahead of the rest pose's, GaitPlans.lean)."""
     i = wp.tid()
     R = rows[i]
-    for c in range(rest.shape[0]):
-        w.ease[R, c] = state[i, qcols[c]] - rest[c]
+    for c in range(rest.shape[1]):
+        w.ease[R, c] = state[i, qcols[c]] - rest[i, c]
     w.plan[R] = plan[i]
     w.steps[R] = steps[i]
     w.goal[R] = real[i, 0]
@@ -205,7 +210,9 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     Walk: the clock runs at 1 - lag / clock_tau, within 0.5 to 1.5, lag from the CoM's progress
     along the heading against the plan's at the clock, less the stance foot's lead on the plan's
     footfalls followed over the single supports at 1 / footing_tau per s; never more than
-    max_lead ahead of t nor max_lag behind, and at twice the rate after the last step)."""
+    max_lead ahead of t nor max_lag behind, and at twice the rate after the last step). Before
+    the first step, tick.fore from the CoM's lead on the plan's CoM (at the clock) along the
+    heading and that velocity's."""
     i = wp.tid()
     R = rows[i]
     r, steps, s, goal = w.plan[R], w.steps[R], w.scale[R], w.goal[R]
@@ -266,6 +273,13 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
         drift = sideways - ratio * ts * P.vy[r, g]
         lean = laws.shift_kp * (wp.dot(c - right, side) - end - ratio * (s * P.shift[r, g] - end)) + laws.shift_kd * drift
     tick.lean[i] = -lean / (w.l1[R] + w.l2[R])
+    fore = float(0.0)
+    if k < 0:  # the CoM's place and velocity along the heading against the plan's, before the first step
+        gn, gp = wp.min(g + 1, P.glen[r] - 1), wp.max(g - 1, 0)
+        ahead = wp.dot(c - origin, fwd) - s * P.cx[r, g]
+        faster = wp.dot(wp.vec2(com[i, 3], com[i, 4]), fwd) - ts * (P.cx[r, gn] - P.cx[r, gp]) / (float(gn - gp) * P.dt)
+        fore = laws.fore_kp * ahead + laws.fore_kd * faster
+    tick.fore[i] = fore / (w.l1[R] + w.l2[R])
     beyond = wp.sign(drift) * wp.max(wp.abs(drift) - laws.recover_from, 0.0)
     place = (w.kf[R] * drift + w.recover[R] * beyond) * u
     outward = float(-1.0)  # the swing foot's outward side, along ``side``
@@ -305,15 +319,17 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     ahead of now, each key's time); cols [2, 6] each leg's columns in P.Q of its hip_flex,
     hip_abd, knee_flex, ankle_flex, ankle_inv (the swing correction's joints, in that order) and
     hip_rot; held_mask [5] which of those joints keep their correction after the swing;
-    pitch_share, reach (of l1 + l2, the IK's farthest ankle). The start's offset from the rest pose (w.ease) is added to the planned
-    poses and eased out (smoothstep) over w.ease_s. Of the legs' hip_abd and ankle_inv, only the
-    part that leans the legs (each leg's offset less the two legs' mean: the pelvis' place over the
-    feet) is; the width part (the mean) is eased out over each leg's first swing instead
-    (tick.stay), so that a stance narrower or wider than the plan's is not pushed to the plan's
-    width with both feet down (the unloading foot slid, and its reaction threw the CoM toward the
-    first stance foot). Outputs: keys [n, C + 2, 2 K], per DOF (the C
-    planned ones, then the left and right shoulder_flex) the key times leads [K], then the
-    values [K]; w.held, the correction each leg keeps (its held joints')."""
+    pitch_share, reach (of l1 + l2, the IK's farthest ankle). Before the first step both legs'
+    hip_flex and ankle_flex turn by tick.fore (the pelvis moved back, the feet flat). The
+    start's offset (w.ease) is added to the planned poses and eased out (smoothstep) over
+    w.ease_s. Of the legs' hip_abd and ankle_inv, only the part that leans the legs (each leg's
+    offset less the two legs' mean: the pelvis' place over the feet) is; the width part (the
+    mean) is eased out over each leg's first swing instead (tick.stay), so that a stance
+    narrower or wider than the plan's is not pushed to the plan's width with both feet down (the
+    unloading foot slid, and its reaction threw the CoM toward the first stance foot). Outputs:
+    keys [n, C + 2, 2 K], per DOF (the C planned ones, then the left and right shoulder_flex)
+    the key times leads [K], then the values [K]; w.held, the correction each leg keeps (its
+    held joints')."""
     i, k = wp.tid()
     R = rows[i]
     K = leads.shape[0]
@@ -331,6 +347,8 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     for j in range(2):
         sign = 1.0 - 2.0 * float(j)
         stance = walking == 1 and swing != j  # both legs in double support
+        keys[i, cols[j, 0], K + k] += tick.fore[i]
+        keys[i, cols[j, 3], K + k] -= tick.fore[i]
         lean = float(0.0)
         if swing != j:  # a stance leg, or either before the first step
             lean = sign * tick.lean[i]

@@ -40,12 +40,14 @@ def smooth(u):
 class Plan:
     """The plans of m walks for a character of one variant standing at q0 [nq]: ``stride`` [m] m
     per two steps, ``step`` [m] s per step, ``steps`` [m] steps, ``settle`` s standing before the
-    weight shift. Arrays have a leading plan axis on one time grid ``t`` [G] (s, DT apart) that
-    runs a little past the longest plan's end; a plan that ends sooner holds its last pose. A
-    plan up to its end does not depend on the others made with it (nor on how long the grid
-    runs past it)."""
+    weight shift, ``lead`` [m] (or one for all) m: the CoM at the start ahead of q0's, at rest
+    there over the settle (a walker that starts leaning forward, as ``stand`` leaves it, is
+    planned from where its CoM is). Arrays have a leading plan axis on one time grid ``t`` [G]
+    (s, DT apart) that runs a little past the longest plan's end; a plan that ends sooner holds
+    its last pose. A plan up to its end does not depend on the others made with it (nor on how
+    long the grid runs past it)."""
 
-    def __init__(self, ch, q0, stride, step, steps, settle=SETTLE):
+    def __init__(self, ch, q0, stride, step, steps, settle=SETTLE, lead=0.0):
         stride, step = np.atleast_1d(np.asarray(stride, float)), np.atleast_1d(np.asarray(step, float))
         steps = np.broadcast_to(np.atleast_1d(np.asarray(steps, int)), stride.shape)
         self.ch, self.q0, self.N, self.T, self.m = ch, q0, steps, step, len(stride)
@@ -71,20 +73,22 @@ class Plan:
         self.H = np.minimum(np.sqrt((0.985 * (self.l1 + self.l2)) ** 2 - (0.5 * s + 0.03 * scale) ** 2),
                             0.975 * (self.l1 + self.l2))
         self.w = np.sqrt(G / self.c0[2])
+        # where each plan's CoM starts, at rest: q0's, moved forward by lead
+        self.start = self.c0[:2] + np.stack([np.broadcast_to(lead, stride.shape), 0 * stride], 1)
         mid = np.array([MID * scale, 0.0])
         self.zmp = np.zeros((self.m, len(self.t), 2))
         for i in range(self.m):
             n, f = steps[i], self.feet[i]
-            pts, ts = [self.c0[:2], self.c0[:2], f[1] + mid], [0.0, settle, self.t0]
+            pts, ts = [self.start[i], self.start[i], f[1] + mid], [0.0, settle, self.t0]
             for j in range(n):
                 pts += [f[j + 1] + mid, 0.5 * (f[j + 1] + f[j + 2]) + mid if j == n - 1 else f[j + 2] + mid]
                 ts += [self.t0 + j * step[i] + self.Tss[i], self.t0 + (j + 1) * step[i]]
             pts = np.array(pts)
             self.zmp[i] = np.stack([np.interp(self.t, ts, pts[:, 0]), np.interp(self.t, ts, pts[:, 1])], 1)
-        self.com = self.pendulum(self.zmp, self.c0[:2])
+        self.com = self.pendulum(self.zmp, self.start)
 
     def pendulum(self, p, c0):
-        """CoM [m, G, 2] of the inverted pendulums whose ZMPs are p [m, G, 2], from c0 at rest."""
+        """CoM [m, G, 2] of the inverted pendulums whose ZMPs are p [m, G, 2], from c0 [2] or [m, 2] at rest."""
         a = np.exp(-self.w * DT)
         xi = np.empty_like(p)
         xi[:, -1] = p[:, -1]
@@ -203,9 +207,9 @@ def heel_off(ank, hip, reach, stance, toe=TOE):
     return np.where(beta[:, None] > 0, at, ank), beta
 
 
-def corrected(ch, q0, stride, step, steps, settle=SETTLE):
+def corrected(ch, q0, stride, step, steps, settle=SETTLE, lead=0.0):
     """A plan corrected three times, and its poses."""
-    plan = Plan(ch, q0, stride, step, steps, settle)
+    plan = Plan(ch, q0, stride, step, steps, settle, lead)
     for _ in range(3):
         plan.correct(plan.zmp_error(plan.poses()))
     return plan, plan.poses()

@@ -19,14 +19,18 @@ steps.
 
 At every tick it keys the legs and the spine to the plan's poses LEADS ahead (past the
 re-interpolation's preview of 80 ms; past its last key the ideal trajectory is at rest), and
-corrects them from the state, in the spirit of SIMBICON. The plans start from the rest pose; a
-walk that starts from another (after a ``stand``, which holds the CoM over the middle of the
-feet where the rest pose has it over the ankles) adds its start's offset from the rest pose to
-the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed from the plan at once,
-as before 2026-12-24). From the rest pose the offset is 0 and nothing changes. After 1 s of
-``stand`` 95.3 % of 1,024 variants walk 12 steps, against 6.5 % keyed from the plan at once
-(benchmarks/capability.py --only stand_walk, H200; 98.9 % since the weight shift's feedback
-below, H100). The corrections:
+corrects them from the state, in the spirit of SIMBICON. The plans start from the rest pose's
+stance with the CoM where the walker's is along its heading: ``stand`` holds the CoM over the
+middle of the feet, where the rest pose has it over the ankles, 3 cm further back at scale 1
+(after a ``turn`` 4.7 cm), and a plan from the rest pose's CoM had the walker's clock read
+that lead as a lag of the body behind the plan (GaitPlans.get; planned in steps of LEAD_STEP,
+so a crowd of one gait makes a few plans, not one per walker). A walk that starts from another
+pose adds its start's offset from the rest pose, leaned as its plan's first pose is
+(GaitPlans.lean), to the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed from the plan at once, as before 2026-12-24). From
+the rest pose the offset is 0 and nothing changes. After 1 s of ``stand`` 95.3 % of 1,024
+variants walk 12 steps, against 6.5 % keyed from the plan at once (benchmarks/capability.py
+--only stand_walk, H200; 98.9 % since the weight shift's feedback below, H100). The
+corrections:
 
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
@@ -46,6 +50,14 @@ below, H100). The corrections:
   place over the feet), is eased out over ``ease`` with both feet down, as every other joint's
   (docs/motions-log.md, "Walking from a narrow stance", "Walking after a turn: the stance's lean
   eased");
+* fore-aft balance over the weight shift before the first step: both legs' hip_flex and
+  ankle_flex turn together (the feet stay flat, the trunk upright), moving the pelvis back by
+  FORE_KP e + FORE_KD v: e the CoM's lead along the heading on the plan's, v that velocity's
+  (the sideways shift's feedback in the other direction). Played blind, a walker that ``stand``
+  left still swaying ran 7 cm ahead of its plan within 0.5 s, and its clock ran ahead with it;
+  with the plan from its own lead and this feedback, 99.6 % of 256 walk 12 steps after a
+  ``turn`` and 99.2 % after ``step_left``, against 93.4 and 94.9 % (CPU; docs/motions-log.md,
+  "Walking after a turn or a side step: the plan from the walker's lead");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
@@ -136,7 +148,7 @@ from warpanim.params import Param
 from warpanim.rotations import heading
 from warpanim.simulation import cpu_count
 
-from .gait import DT, SHIFT, corrected, rates
+from .gait import DT, SHIFT, Plan, corrected, rates
 from .legs import JOINTS, REACH, segments
 
 ARM_DOFS = ("shoulder_flex_l", "shoulder_flex_r")
@@ -154,9 +166,13 @@ FOOTING_TAU = 2.0  # s: the stance foot's lead on the plan's footfalls is follow
 RECOVER_FROM = 0.1  # m/s: the sideways velocity error beyond which foot placement steepens by ``recover``
 SHIFT_KP, SHIFT_KD = 6.0, 0.3  # over the weight shift before the first step, the pelvis moved sideways by
 # -(SHIFT_KP e + SHIFT_KD v): e the CoM's sideways place from the right foot against the plan's (m), v as kd's (s)
+FORE_KP, FORE_KD = 3.0, 0.3  # over the weight shift before the first step, the pelvis moved back by
+# FORE_KP e + FORE_KD v: e the CoM's lead on the plan's along the heading (m), v that velocity's (s)
 SWING_RAMP = 0.3  # share of the single support over which the swing leg's correction ramps in
 SWING_PITCH = 0.5  # share of the pelvis' pitch that the swing leg makes up for
 SWING_HOLD = 0.08  # s: once its swing ends, the correction of a leg's HELD joints decays with this time constant
+LEAD_STEP, LEAD_RANGE = 0.0025, (-0.03, 0.07)  # m at scale 1: plans for a CoM ahead of the rest pose's at the
+# start (GaitPlans.get), in steps of LEAD_STEP within LEAD_RANGE
 CROSS_MAX = 0.08  # m at body scale 1: the farthest foot placement moves a swing foot toward the stance side
 HELD = np.array([j in ("hip_abd", "ankle_inv") for j in JOINTS], float)  # the joints whose correction is held
 COLS = np.array([[DOFS.index(f"{j}_{s}") for j in JOINTS + ("hip_rot",)] for s in "lr"])  # each leg's, for the kernel
@@ -168,9 +184,9 @@ WALKER_FIELDS = (("plan", int, ()), ("steps", int, ()), ("goal", float, ()), ("o
                  ("ticked", float, ()), ("footing", float, ()), ("held", float, (2, len(LEADS), len(JOINTS))),
                  ("ease", float, (len(DOFS),)), ("ease_s", float, ()), ("e0", float, ()))
 TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), ("u", float, ()),
-               ("lean", float, ()), ("roll", float, ()), ("roll_rate", float, ()), ("land", float, ()),
-               ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()), ("place", float, ()),
-               ("ramp", float, ()), ("decay", float, ()), ("stay", float, ("K", 2)))
+               ("lean", float, ()), ("fore", float, ()), ("roll", float, ()), ("roll_rate", float, ()),
+               ("land", float, ()), ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()),
+               ("place", float, ()), ("ramp", float, ()), ("decay", float, ()), ("stay", float, ("K", 2)))
 
 
 class GaitPlans:
@@ -187,7 +203,7 @@ class GaitPlans:
     WORKERS = None  # threads planning at once; None: as many as this process has CPUs, at most 8
 
     def __init__(self):
-        self.index, self.rows, self._tables = {}, [], None
+        self.index, self.rows, self._tables, self._rests = {}, [], None, {}
 
     def tables(self, device):
         """The plans' tables as kernels/walk.py's WalkPlans on ``device``, uploaded again only
@@ -202,17 +218,21 @@ class GaitPlans:
             self._tables = (key, P)
         return self._tables[1]
 
-    def get(self, ch, stride, step, steps):
+    def get(self, ch, stride, step, steps, lead=None):
         """Plan numbers [n] for n instances of character ch (one variant per instance) walking
-        ``steps`` [n] steps of ``stride`` [n] m and ``step`` [n] s, made similar to scale 1."""
+        ``steps`` [n] steps of ``stride`` [n] m and ``step`` [n] s, made similar to scale 1, from
+        a start with their CoM ``lead`` [n] m ahead of their feet's middle (None: as in the rest
+        pose); the lead is planned as its part beyond the rest pose's, at scale 1, in steps of
+        LEAD_STEP within LEAD_RANGE."""
         s = np.asarray(ch.body_scale, float)[np.arange(len(stride)) % ch.num_variants]
-        keys = [(ch.source, ch.name, round(float(a), 4), round(float(b), 4), int(c))
-                for a, b, c in zip(np.asarray(stride) / s, np.asarray(step) / np.sqrt(s), steps)]
+        unit = ch.unscaled()  # at scale 1 (as loaded, not variant 0 scaled back)
+        q0, _, rest_lead = self._rest(unit)
+        extra = np.zeros(len(s)) if lead is None else np.clip(np.asarray(lead, float) / s - rest_lead, *LEAD_RANGE)
+        keys = [(ch.source, ch.name, round(float(a), 4), round(float(b), 4), int(c), round(float(d) / LEAD_STEP))
+                for a, b, c, d in zip(np.asarray(stride) / s, np.asarray(step) / np.sqrt(s), steps, extra)]
         # similar durations planned together pad less; a plan does not depend on the others made with it
         missing = sorted({k for k in keys if k not in self.index}, key=lambda k: (k[3] * k[4], k))
         if missing:
-            unit = ch.unscaled()  # at scale 1 (as loaded, not variant 0 scaled back)
-            q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
             cols = _qpos_columns(ch)
             # beyond 8 threads, or below 32 plans each, the GIL takes what more threads would gain
             # (benchmarks/plan.py)
@@ -236,6 +256,21 @@ class GaitPlans:
             self.shift = np.stack([pad(r[10]) for r in self.rows])
         return np.array([self.index[k] for k in keys], int)
 
+    def lean(self, ch, plan):
+        """[n, len(DOFS)] rad or m: how far the first poses of plans ``plan`` [n] of character
+        ch lean beyond those of plans from the rest pose's lead (0 for those)."""
+        return self.Q[plan, 0] - self._rest(ch.unscaled())[1]
+
+    def _rest(self, unit):
+        """The rest pose q0 [nq] set down that plans start from, the first pose [len(DOFS)] of its
+        plans (any gait's) and its CoM's lead on its feet's middle (m), for ``unit`` at scale 1."""
+        key = (unit.source, unit.name)
+        if key not in self._rests:
+            q0 = set_down(unit, unit.rest_pose()[:1], 5e-4)[0]
+            plan = Plan(unit, q0, 0.6, 0.55, 1, SETTLE)  # the first pose depends on neither gait nor correction
+            self._rests[key] = (q0, plan.poses()[0, 0, _qpos_columns(unit)], plan.c0[0] - plan.feet[0, :2, 0].mean())
+        return self._rests[key]
+
 
 def planning_threads():
     """The threads GaitPlans plans in unless told (WORKERS): as many as this process has CPUs, at most 8."""
@@ -243,11 +278,11 @@ def planning_threads():
 
 
 def _plan_rows(unit, q0, cols, keys):
-    """GaitPlans' rows for ``keys`` (ch.source, ch.name, stride, step, steps at scale 1), planned
-    together for the character ``unit`` at scale 1 standing at q0 [nq]; cols: the qpos columns of
-    DOFS."""
+    """GaitPlans' rows for ``keys`` (ch.source, ch.name, stride, step, steps, lead / LEAD_STEP, at
+    scale 1), planned together for the character ``unit`` at scale 1 standing at q0 [nq]; cols:
+    the qpos columns of DOFS."""
     part = np.array([k[2:] for k in keys])
-    plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE)
+    plan, q = corrected(unit, q0, part[:, 0], part[:, 1], part[:, 2].astype(int), SETTLE, part[:, 3] * LEAD_STEP)
     m, G = q.shape[:2]
     qd = rates(q)[0].reshape(m * G, -1)
     vy = centre_of_mass_velocity(unit, q.reshape(m * G, -1), qd)[:, 1].reshape(m, G)
@@ -290,8 +325,7 @@ class Walk(ElementaryMovement):
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
                     "times half the difference of the hip flexions"),
               Param("ease", "float", (0.0, 5.0), 1.5, "s", "the keys go from the pose the walk starts in (after a "
-                    "`stand`, say) to the plan's, which start at the rest pose, over this time (0: keyed from the "
-                    "plan at once)"))
+                    "`stand`, say) to the plan's over this time (0: keyed from the plan at once)"))
     swing = ("left_foot", "right_foot")
     initial = Support("feet")
     intermediate = Support("body", present=False)
@@ -308,7 +342,8 @@ class Walk(ElementaryMovement):
         n, dev = len(state.rows), resolve_device(state.device)  # the simulation's: the keys stay there
         x, com = body_motion_on_device(state.character, state.on_device(), device=dev)
         if np.all(t == 0):  # the start (the scheduler starts instances apart from the ticks of running ones)
-            self._start(state, params, com.numpy()[:, :2].astype(float), x.numpy()[:, state.ch.body_names.index("foot_r"), :2])
+            feet = x.numpy()[:, [state.ch.body_names.index(f) for f in ("foot_l", "foot_r")], :2].astype(float)
+            self._start(state, params, com.numpy()[:, :2].astype(float), feet)
         times = device_array(np.broadcast_to(t, n), dev)
         tick, walkers, rows = self._tick(times, state, x, com)
         keys = wp.empty((n, len(DOFS) + len(ARM_DOFS), 2 * len(LEADS)), dtype=float, device=dev)
@@ -319,16 +354,19 @@ class Walk(ElementaryMovement):
         state.keep("swing", tick.swing.numpy())  # for lifted, which the scheduler asks next
         return PackedKeys(DOFS + ARM_DOFS, keys)
 
-    def _start(self, state, params, com, right):
+    def _start(self, state, params, com, feet):
         """The walker records of state's instances, starting with their CoM at com [n, 2] and
-        their right foot at right [n, 2] (m, world XY): their plans, the heading (their pelvis'),
-        the CoM's sideways place from that foot, and their parameters."""
+        their feet at feet [n, 2 (left, right), 2] (m, world XY): their plans (for their CoM's
+        lead on the feet's middle), the heading (their pelvis'), the CoM's sideways place from the
+        right foot, and their parameters."""
         ch, chv, n = state.ch, state.character, len(state.rows)
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
-        plan = self.plans.get(chv, params["stride"], params["step"], planned_steps(steps))
-        l1, l2, _ = segments(ch, var)
         goal = heading(state.q[:, 3:7])
+        fwd, right = np.stack([np.cos(goal), np.sin(goal)], 1), feet[:, 1]
+        lead = np.sum(fwd * (com - feet.mean(1)), 1)
+        plan = self.plans.get(chv, params["stride"], params["step"], planned_steps(steps), lead)
+        l1, l2, _ = segments(ch, var)
         e0 = np.cos(goal) * (com[:, 1] - right[:, 1]) - np.sin(goal) * (com[:, 0] - right[:, 0])
         real = np.stack([goal, com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
                         + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
@@ -338,7 +376,8 @@ class Walk(ElementaryMovement):
         wp.launch(start_walkers_kernel, dim=n, device=dev,
                   inputs=[device_array(state.rows, dev, int), device_array(plan, dev, int), device_array(steps, dev, int),
                           device_array(real, dev), state.on_device(), device_array(qcols, dev, int),
-                          device_array(ch.rest_pose()[0, qcols], dev), self._walkers(state)])
+                          device_array(ch.rest_pose()[0, qcols] + self.plans.lean(chv, plan), dev),
+                          self._walkers(state)])
 
     def _device_constants(self, dev, ch):
         """The walk's constants as kernels/walk.py's WalkLaws for character ch, and LEADS, COLS and
@@ -349,6 +388,7 @@ class Walk(ElementaryMovement):
             laws.clock_tau, laws.max_lag, laws.max_lead, laws.footing_tau = CLOCK_TAU, MAX_LAG, MAX_LEAD, FOOTING_TAU
             laws.recover_from, laws.cross_max, laws.heading_max = RECOVER_FROM, CROSS_MAX, HEADING_MAX
             laws.swing_ramp, laws.swing_hold, laws.shift_kp, laws.shift_kd = SWING_RAMP, SWING_HOLD, SHIFT_KP, SHIFT_KD
+            laws.fore_kp, laws.fore_kd = FORE_KP, FORE_KD
             laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
             self._constants[key] = (laws, device_array(LEADS, dev), device_array(COLS, dev, int), device_array(HELD, dev))
         return self._constants[key]

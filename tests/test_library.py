@@ -783,10 +783,10 @@ def test_a_walk_starts_from_a_narrow_or_wide_stance_and_after_a_turn_or_a_side_s
 
 def test_walk_and_wave_keeps_the_walkers_up_with_the_arm_raised_overhead(lib, device):
     """4 humanoids of body scale 0.85 to 1.15, set down on the ground: walk_and_wave (six steps of
-    walk_steps, the wave starting 2 s after the walk) ends with all 4 upright, done, at least
+    walk_steps, the wave starting 2.8 s after the walk) ends with all 4 upright, done, at least
     1.4 m further on (six steps of 0.3 m, the last closing), the right arm raised overhead
-    (shoulder_abd_r past 2 rad) while they walk. (With the wave 0.55 s after the walk, as
-    before, 2 of the 4 fell.)"""
+    (shoulder_abd_r past 2 rad) while they walk (before 3.8 s: their last step ends 3.9 to 4.5 s
+    in, by body scale). (With the wave 0.55 s after the walk, as before, 2 of the 4 fell.)"""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
@@ -797,8 +797,7 @@ def test_walk_and_wave_keeps_the_walkers_up_with_the_arm_raised_overhead(lib, de
     raised, x0 = np.zeros(4, bool), sim.q[:, 0].copy()
     while sched.running.any():
         sched.run(duration=0.1)
-        walking = sim.q[:, 0] - x0 < 1.0  # still on its way (of about 1.5 m)
-        raised |= walking & (sim.q[:, abd] > 2.0)
+        raised |= (sim.time < 3.8) & (sim.q[:, abd] > 2.0)
     assert np.all((sim.q[:, 2] > 0.75 * ch.body_scale) & (np.asarray(sched.status) == DONE))
     assert np.all(sim.q[:, 0] - x0 > 1.4) and raised.all()
 
@@ -1140,6 +1139,64 @@ def test_a_walks_plan_does_not_depend_on_the_plans_or_variants_made_with_it(ch):
         assert alone.len[a] == plans.len[b]
         for k in ("Q", "vy", "cx", "ankle"):
             np.testing.assert_array_equal(getattr(alone, k)[a, :alone.len[a]], getattr(plans, k)[b, :plans.len[b]])
+
+
+def test_a_walks_plan_starts_where_the_walkers_com_leads_and_joins_the_rest_poses_plan(ch):
+    """A plan asked for a CoM 3 cm further ahead of the feet than the rest pose's (at body scale
+    0.9: 2.7 cm) starts with its pendulum's CoM that far ahead of the rest pose's plan, at rest,
+    its feet where they were (foot0 3 cm less), and its first pose leaned by GaitPlans.lean: both
+    legs' hip_flex and ankle_flex turned by about -/+ the lead over the leg's length, nothing
+    else. In the stride, both plans' CoM stand alike over the same feet (the pendulum's start has
+    died out: within 0.5 mm from the third step on) and their poses agree within 1 mrad. The
+    rest pose's own lead, and leads within LEAD_STEP / 2 of it, get the rest pose's plan, with
+    no lean. (Before, every plan started from the rest pose's CoM, and a walker that `stand` left
+    leaning 3 cm further forward had its clock read that lead as a lag; docs/motions-log.md.)"""
+    from warpanim.motions.legs import segments
+    from warpanim.motions.walk import DOFS, LEAD_STEP, GaitPlans
+    plans, scaled = GaitPlans(), ch.with_variants(body_scale=np.array([0.9, 0.9, 0.9]))
+    rest_lead = plans._rest(ch)[2]
+    lead = 0.9 * (rest_lead + np.array([0.0, 0.3 * LEAD_STEP, 0.03]))
+    r = plans.get(scaled, np.full(3, 0.54), np.full(3, 0.52), np.full(3, 8), lead)
+    assert r[0] == r[1] != r[2] and r[0] == plans.get(scaled, np.full(1, 0.54), np.full(1, 0.52), np.full(1, 8))[0]
+    np.testing.assert_allclose(plans.lean(ch, r[:1]), 0.0, atol=1e-6)  # the tables are float32
+    np.testing.assert_allclose(plans.foot0[r[2]] - plans.foot0[r[0]], -0.03, atol=1e-9)
+    lean = dict(zip(DOFS, plans.lean(ch, r[2:])[0]))
+    leg = sum(segments(ch, np.zeros(1, int))[:2])[0]
+    for side in "lr":
+        assert abs(lean[f"hip_flex_{side}"] + 0.03 / leg) < 0.01 and abs(lean[f"ankle_flex_{side}"] - 0.03 / leg) < 0.01
+        np.testing.assert_allclose(lean[f"hip_flex_{side}"], -lean[f"ankle_flex_{side}"], atol=1e-4)
+    others = [v for d, v in lean.items() if not d.startswith(("hip_flex", "ankle_flex"))]
+    np.testing.assert_allclose(others, 0.0, atol=1e-4)
+    t0, T = plans.t0[r[0]], plans.T[r[0]]
+    stride = slice(int(round((t0 + 2 * T) / 0.005)), int(round((t0 + 6 * T) / 0.005)))
+    # the same place over the feet: the progress from each start, less each start's lead on the feet
+    np.testing.assert_allclose(plans.cx[r[2], stride] - plans.cx[r[0], stride], -0.03, atol=5e-4)
+    np.testing.assert_allclose(plans.Q[r[2], stride], plans.Q[r[0], stride], atol=1e-3)
+
+
+def test_the_walks_weight_shift_moves_the_pelvis_back_by_the_coms_lead_on_the_plans(lib, ch):
+    """Halfway through the weight shift before the first step, a body moving dv m/s faster
+    forward than another (the same pose, the same place: the walk's clock, which follows the
+    CoM's place, the same) gets both legs' hip_flex keyed x more and ankle_flex x less, x =
+    FORE_KD dv / (l1 + l2): the pelvis sent back, the feet flat; every other key the same. In
+    the first step's swing the feedback is off: no key differs."""
+    from warpanim.motions.gait import SHIFT
+    from warpanim.motions.legs import segments
+    from warpanim.motions.walk import FORE_KD, SETTLE
+    walk, n, dv = lib["walk"], 2, 0.1
+    params = {p.name: np.full(n, p.default, float) for p in walk.params}
+    l1, l2, _ = segments(ch, np.zeros(1, int))
+    moved = FORE_KD * dv / (l1 + l2)[0]
+    for t, swing, x in ((SETTLE + 0.5 * SHIFT, -1, moved), (SETTLE + SHIFT + 0.251, 0, 0.0)):
+        started, _ = _walk_started(walk, ch, params)
+        q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+        qd[1, 0] = dv  # the whole body moves forward
+        state = MovementState(ch, q, qd, None, np.full(n, t), memo=started.memo)
+        keys = walk.keys(np.full(n, t), state, params)
+        np.testing.assert_array_equal(state.kept("swing"), swing)
+        for dof, (_, v) in keys.items():
+            want = {"hip_flex_l": x, "hip_flex_r": x, "ankle_flex_l": -x, "ankle_flex_r": -x}.get(dof, 0.0)
+            np.testing.assert_allclose(v[1] - v[0], want, rtol=1e-4, atol=2e-6, err_msg=f"{dof} at {t} s")
 
 
 def test_a_walkers_motion_does_not_depend_on_its_place_in_the_crowd(lib):
