@@ -40,7 +40,7 @@ def smooth(u):
 class Plan:
     """The plans of m walks for a character of one variant standing at q0 [nq]: ``stride`` [m] m
     per two steps, ``step`` [m] s per step, ``steps`` [m] steps, ``settle`` s standing before the
-    weight shift, ``lead`` [m] (or one for all) m: the CoM at the start ahead of q0's, at rest
+    weight shift, ``lead`` [m] m (or one for all): the CoM at the start ahead of q0's, at rest
     there over the settle (a walker that starts leaning forward, as ``stand`` leaves it, is
     planned from where its CoM is). Arrays have a leading plan axis on one time grid ``t`` [G]
     (s, DT apart) that runs a little past the longest plan's end; a plan that ends sooner holds

@@ -29,8 +29,8 @@ pose adds its start's offset from the rest pose, leaned as its plan's first pose
 (GaitPlans.lean), to the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed from the plan at once, as before 2026-12-24). From
 the rest pose the offset is 0 and nothing changes. After 1 s of ``stand`` 95.3 % of 1,024
 variants walk 12 steps, against 6.5 % keyed from the plan at once (benchmarks/capability.py
---only stand_walk, H200; 98.9 % since the weight shift's feedback below, H100). The
-corrections:
+--only stand_walk, H200; 98.9 % since the weight shift's feedback below, H100; 99.6 % since
+the plans for the walker's lead and the fore-aft feedback, H200). The corrections:
 
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
