@@ -105,7 +105,7 @@ class WalkTick:
     walking: wp.array(dtype=int)  # [n] 1 once the steps have begun
     u: wp.array(dtype=float)  # [n] share of the single support gone
     lean: wp.array(dtype=float)  # [n] rad: the stance legs' hip_abd and ankle_inv turned by -lean (left), +lean (right)
-    fore: wp.array(dtype=float)  # [n] rad: before the first step, both legs' hip_flex turned by +fore, ankle_flex by -fore
+    fore: wp.array(dtype=float)  # [n] rad: before the first step, hip_flex turned by +fore, ankle_flex by -fore
     roll: wp.array(dtype=float)  # [n] rad: the pelvis' roll (left side up)
     roll_rate: wp.array(dtype=float)  # [n] rad/s
     land: wp.array(dtype=float)  # [n] rad: the swing hip_rot's turn at the touch-down
@@ -277,7 +277,8 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     if k < 0:  # the CoM's place and velocity along the heading against the plan's, before the first step
         gn, gp = wp.min(g + 1, P.glen[r] - 1), wp.max(g - 1, 0)
         ahead = wp.dot(c - origin, fwd) - s * P.cx[r, g]
-        faster = wp.dot(wp.vec2(com[i, 3], com[i, 4]), fwd) - ts * (P.cx[r, gn] - P.cx[r, gp]) / (float(gn - gp) * P.dt)
+        span = float(gn - gp) * P.dt  # s at scale 1
+        faster = wp.dot(wp.vec2(com[i, 3], com[i, 4]), fwd) - ts * (P.cx[r, gn] - P.cx[r, gp]) / span
         fore = laws.fore_kp * ahead + laws.fore_kd * faster
     tick.fore[i] = fore / (w.l1[R] + w.l2[R])
     beyond = wp.sign(drift) * wp.max(wp.abs(drift) - laws.recover_from, 0.0)

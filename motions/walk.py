@@ -20,17 +20,18 @@ steps.
 At every tick it keys the legs and the spine to the plan's poses LEADS ahead (past the
 re-interpolation's preview of 80 ms; past its last key the ideal trajectory is at rest), and
 corrects them from the state, in the spirit of SIMBICON. The plans start from the rest pose's
-stance with the CoM where the walker's is along its heading: ``stand`` holds the CoM over the
-middle of the feet, where the rest pose has it over the ankles, 3 cm further back at scale 1
-(after a ``turn`` 4.7 cm), and a plan from the rest pose's CoM had the walker's clock read
-that lead as a lag of the body behind the plan (GaitPlans.get; planned in steps of LEAD_STEP,
-so a crowd of one gait makes a few plans, not one per walker). A walk that starts from another
-pose adds its start's offset from the rest pose, leaned as its plan's first pose is
-(GaitPlans.lean), to the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed from the plan at once, as before 2026-12-24). From
-the rest pose the offset is 0 and nothing changes. After 1 s of ``stand`` 95.3 % of 1,024
-variants walk 12 steps, against 6.5 % keyed from the plan at once (benchmarks/capability.py
---only stand_walk, H200; 98.9 % since the weight shift's feedback below, H100; 99.6 % since
-the plans for the walker's lead and the fore-aft feedback, H200). The corrections:
+stance with the CoM where the walker's is over its feet along its heading (GaitPlans.get; in
+steps of LEAD_STEP, so that a crowd of one gait makes a few plans, not one per walker):
+``stand`` holds the CoM over the middle of the feet, 3 cm further forward than the rest pose
+at scale 1 (4.7 cm after a ``turn``), and a plan from the rest pose's CoM had the walker's
+clock read that lead as the body lagging behind its plan. A walk that starts from another pose
+adds its start's offset from the rest pose, leaned as its plan's first pose is
+(GaitPlans.lean), to the planned poses and eases it out over ``ease`` s (smoothstep; 0: keyed
+from the plan at once, as before 2026-12-24). From the rest pose the offset is 0 and nothing
+changes. After 1 s of ``stand`` 95.3 % of 1,024 variants walk 12 steps, against 6.5 % keyed
+from the plan at once (benchmarks/capability.py --only stand_walk, H200; 98.9 % since the
+weight shift's feedback below, H100; 99.6 % since the plans for the walker's lead and the
+fore-aft feedback, H200). The corrections:
 
 * lateral balance: the stance legs' hip_abd and ankle_inv turn together (the foot stays level),
   moving the pelvis sideways by ``-kd`` times the CoM's sideways velocity off the plan's, in the
@@ -57,7 +58,7 @@ the plans for the walker's lead and the fore-aft feedback, H200). The correction
   left still swaying ran 7 cm ahead of its plan within 0.5 s, and its clock ran ahead with it;
   with the plan from its own lead and this feedback, 99.6 % of 256 walk 12 steps after a
   ``turn`` and 99.2 % after ``step_left``, against 93.4 and 94.9 % (CPU; docs/motions-log.md,
-  "Walking after a turn or a side step: the plan from the walker's lead");
+  "The plan from the walker's lead");
 * the stance hip gives way to the pelvis' roll: in single support its hip_abd is keyed ``sway``
   times the roll (extrapolated at its rate to each key's time) further the way the pelvis rolls,
   a frontal-plane hip strategy: the upper body turning toward the fall (pelvis and trunk
