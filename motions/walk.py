@@ -364,11 +364,11 @@ class Walk(ElementaryMovement):
         var = state.rows % ch.num_variants
         steps = np.asarray(params["steps"], int)
         goal = heading(state.q[:, 3:7])
-        fwd, right = np.stack([np.cos(goal), np.sin(goal)], 1), feet[:, 1]
+        fwd, left = np.stack([np.cos(goal), np.sin(goal)], 1), np.stack([-np.sin(goal), np.cos(goal)], 1)
         lead = np.sum(fwd * (com - feet.mean(1)), 1)
         plan = self.plans.get(chv, params["stride"], params["step"], planned_steps(steps), lead)
         l1, l2, _ = segments(ch, var)
-        e0 = np.cos(goal) * (com[:, 1] - right[:, 1]) - np.sin(goal) * (com[:, 0] - right[:, 0])
+        e0 = np.sum(left * (com - feet[:, 1]), 1)  # from the right foot, toward the walk frame's left
         real = np.stack([goal, com[:, 0], com[:, 1], ch.body_scale[var], l1, l2]
                         + [np.broadcast_to(np.asarray(params[k], float), n) for k in ("kd", "kf", "recover", "sway",
                                                                                      "arms", "ease")] + [e0], 1)
