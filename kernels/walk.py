@@ -90,6 +90,8 @@ class WalkLaws:
     shift_kd: float  # s, and by -shift_kd times its sideways velocity error
     fore_kp: float  # over the weight shift: the pelvis moved back by fore_kp times the CoM's lead on the plan's
     fore_kd: float  # s, and by fore_kd times its forward velocity's
+    abd_l: int  # qpos columns of the shoulders' abduction (state's second axis)
+    abd_r: int
     foot_l: int  # body numbers (x's second axis)
     foot_r: int
     thigh_l: int
@@ -115,6 +117,7 @@ class WalkTick:
     place: wp.array(dtype=float)  # [n] m: the swing foot moved this far left (walk frame)
     ramp: wp.array(dtype=float)  # [n] share of the swing correction ramped in
     decay: wp.array(dtype=float)  # [n] the held correction's decay since the last tick
+    arm: wp.array2d(dtype=float)  # [n, 2] share of each arm's swing: the cosine of its shoulder's abduction, 0 beyond 90 deg
     stay: wp.array3d(dtype=float)  # [n, K, 2] share of the stance's sideways start offset (its width part) still in
     # each leg's key: all of it until the leg's first swing, eased out (smoothstep) over that swing's single support
 
@@ -212,7 +215,7 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     footfalls followed over the single supports at 1 / footing_tau per s; never more than
     max_lead ahead of t nor max_lag behind, and at twice the rate after the last step). Before
     the first step, tick.fore from the CoM's lead on the plan's CoM (at the clock) along the
-    heading and that velocity's."""
+    heading and that velocity's. tick.arm from the shoulders' abduction in state."""
     i = wp.tid()
     R = rows[i]
     r, steps, s, goal = w.plan[R], w.steps[R], w.scale[R], w.goal[R]
@@ -308,6 +311,8 @@ def walk_tick_kernel(P: WalkPlans, w: Walkers, laws: WalkLaws, rows: wp.array(dt
     tick.hip_z[i] = x[i, hip, 2]
     tick.ramp[i] = wp.min(u / laws.swing_ramp, 1.0)
     tick.decay[i] = wp.exp(-dt / laws.swing_hold)
+    tick.arm[i, 0] = wp.max(wp.cos(state[i, laws.abd_l]), 0.0)
+    tick.arm[i, 1] = wp.max(wp.cos(state[i, laws.abd_r]), 0.0)
 
 
 @wp.kernel
@@ -385,4 +390,4 @@ def walk_keys_kernel(P: WalkPlans, w: Walkers, tick: WalkTick, rows: wp.array(dt
     arm = 0.5 * w.arms[R] * (keys[i, cols[1, 0], K + k] - keys[i, cols[0, 0], K + k])
     for j in range(2):
         keys[i, C + j, k] = leads[k]
-        keys[i, C + j, K + k] = (1.0 - 2.0 * float(j)) * arm
+        keys[i, C + j, K + k] = (1.0 - 2.0 * float(j)) * tick.arm[i, j] * arm

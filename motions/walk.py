@@ -96,8 +96,12 @@ fore-aft feedback, H200). The corrections:
 * arm swing: each shoulder_flex swings against the leg of its side, by ``arms`` times half the
   difference of the planned hip flexions, so that the arms take up part of the legs' angular
   momentum about the vertical, which the stance foot would otherwise have to hold by friction.
-  (So walk keys the shoulders' flexion: point, reach and raise_arms, which key it too, go after
-  the walk, not beside it; wave and greet do not key it.)
+  Each arm's swing is scaled by the cosine of its shoulder's abduction (none beyond 90 deg): an
+  arm raised to the side, as the wave raises it, is not swung (swung, the raised arm swept fore
+  and aft overhead, and a wave 1.0 to 1.8 s into a walk left 64 to 98 % of 64 walkers up, against
+  97 to 100 % now; docs/motions-log.md, "Walking and waving"). (So walk keys the shoulders'
+  flexion: point, reach and raise_arms, which key it too, go after the walk, not beside it; wave
+  and greet do not key it.)
 
 Its plan runs on a clock of its own: each tick the clock advances at a rate of 1 - lag /
 CLOCK_TAU (0.5 to 1.5), lag being how long (s) the CoM's progress along the heading trails the
@@ -187,7 +191,8 @@ WALKER_FIELDS = (("plan", int, ()), ("steps", int, ()), ("goal", float, ()), ("o
 TICK_FIELDS = (("grid", int, ("K",)), ("swing", int, ()), ("walking", int, ()), ("u", float, ()),
                ("lean", float, ()), ("fore", float, ()), ("roll", float, ()), ("roll_rate", float, ()),
                ("land", float, ()), ("turn", float, (2,)), ("pelvis", wp.quat, ()), ("hip_z", float, ()),
-               ("place", float, ()), ("ramp", float, ()), ("decay", float, ()), ("stay", float, ("K", 2)))
+               ("place", float, ()), ("ramp", float, ()), ("decay", float, ()), ("stay", float, ("K", 2)),
+               ("arm", float, (2,)))
 
 
 class GaitPlans:
@@ -391,6 +396,7 @@ class Walk(ElementaryMovement):
             laws.swing_ramp, laws.swing_hold, laws.shift_kp, laws.shift_kd = SWING_RAMP, SWING_HOLD, SHIFT_KP, SHIFT_KD
             laws.fore_kp, laws.fore_kd = FORE_KP, FORE_KD
             laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
+            laws.abd_l, laws.abd_r = (ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"shoulder_abd_{s}")]] for s in "lr")
             self._constants[key] = (laws, device_array(LEADS, dev), device_array(COLS, dev, int), device_array(HELD, dev))
         return self._constants[key]
 

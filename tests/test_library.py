@@ -783,10 +783,10 @@ def test_a_walk_starts_from_a_narrow_or_wide_stance_and_after_a_turn_or_a_side_s
 
 def test_walk_and_wave_keeps_the_walkers_up_with_the_arm_raised_overhead(lib, device):
     """4 humanoids of body scale 0.85 to 1.15, set down on the ground: walk_and_wave (six steps of
-    walk_steps, the wave starting 2.8 s after the walk) ends with all 4 upright, done, at least
+    walk_steps, the wave starting 1.5 s after the walk) ends with all 4 upright, done, at least
     1.4 m further on (six steps of 0.3 m, the last closing), the right arm raised overhead
     (shoulder_abd_r past 2 rad) while they walk (before 3.8 s: their last step ends 3.9 to 4.5 s
-    in, by body scale). (With the wave 0.55 s after the walk, as before, 2 of the 4 fell.)"""
+    in, by body scale)."""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
@@ -1513,20 +1513,25 @@ def test_the_walks_stance_hip_gives_way_to_sway_times_the_pelvis_roll_in_single_
 def test_the_walks_arms_swing_against_the_legs_by_arms_times_half_the_hip_flexions_difference(lib, ch):
     """Mid-swing of the first step, each shoulder_flex key is ``arms`` times half the difference
     of the keyed hip flexions, against the leg of its side (left: right hip less left), at the
-    same key times as the legs'; arms 0 holds both shoulders at 0."""
-    walk, n = lib["walk"], 2
+    same key times as the legs', times the cosine of that shoulder's abduction (none beyond 90
+    deg: a raised arm, as the wave's, does not swing); arms 0 holds both shoulders at 0."""
+    walk, n = lib["walk"], 3
     params = {p.name: np.full(n, p.default, float) for p in walk.params}
     params["arms"][1] = 0.0
     started, t = _walk_started(walk, ch, params)
     q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
+    abd = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"shoulder_abd_{s}")]] for s in "lr"]
+    q[2, abd] = 0.7, 2.0  # the third walker's left arm out to the side, its right raised
     keys = walk.keys(t, MovementState(ch, q, qd, None, t, memo=started.memo), params)
     (T, left), (_, right), (Th, hl), (_, hr) = (keys[d] for d in ("shoulder_flex_l", "shoulder_flex_r", "hip_flex_l",
                                                                   "hip_flex_r"))
     np.testing.assert_array_equal(T, Th)
-    assert np.abs(hr - hl)[0].min() > 0.05  # the legs apart mid-swing
-    np.testing.assert_allclose(left, 0.5 * params["arms"][:, None] * (hr - hl), rtol=1e-6)
-    np.testing.assert_array_equal(right, -left)
+    assert np.abs(hr - hl)[[0, 2]].min() > 0.05  # the legs apart mid-swing
+    swing = 0.5 * params["arms"][:, None] * (hr - hl)
+    np.testing.assert_allclose(left, swing * [[1.0], [1.0], [np.cos(0.7)]], rtol=1e-5)
+    np.testing.assert_allclose(right[:2], -left[:2], rtol=1e-6)
     np.testing.assert_array_equal(left[1], 0.0)
+    np.testing.assert_array_equal(right[2], 0.0)
 
 
 def test_the_walks_clock_slows_while_the_body_trails_its_plan(lib, ch):
