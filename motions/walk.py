@@ -387,8 +387,8 @@ class Walk(ElementaryMovement):
 
     def _device_constants(self, dev, ch):
         """The walk's constants as kernels/walk.py's WalkLaws for character ch, and LEADS, COLS and
-        HELD as Warp arrays on device ``dev``: made once per device and character's bodies."""
-        key = (dev, tuple(ch.body_names))
+        HELD as Warp arrays on device ``dev``: made once per device and character's bodies and DOFs."""
+        key = (dev, tuple(ch.body_names), tuple(ch.dof_names))
         if key not in self._constants:
             laws = WalkLaws()
             laws.clock_tau, laws.max_lag, laws.max_lead, laws.footing_tau = CLOCK_TAU, MAX_LAG, MAX_LEAD, FOOTING_TAU
