@@ -329,7 +329,8 @@ class Walk(ElementaryMovement):
               Param("sway", "float", (0.0, 1.0), 0.3, "", "stance hip: gives way to sway times the pelvis' roll "
                     "in single support (0: holds its keyed abduction against the roll)"),
               Param("arms", "float", (0.0, 2.0), 1.5, "", "arm swing: shoulder flexion against the leg of its side, "
-                    "times half the difference of the hip flexions"),
+                    "times half the difference of the hip flexions and the cosine of its abduction (a raised "
+                    "arm is not swung)"),
               Param("ease", "float", (0.0, 5.0), 1.5, "s", "the keys go from the pose the walk starts in (after a "
                     "`stand`, say) to the plan's over this time (0: keyed from the plan at once)"))
     swing = ("left_foot", "right_foot")
