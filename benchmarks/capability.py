@@ -142,7 +142,7 @@ def stance(ch, n, seconds, sigma, dev, feedback, comp=None):
     rest, stand = ch.rest_pose()[0], library()["stand"]
     for k, name in enumerate(ch.dof_names[6:], 6):
         if not feedback or name not in stand.dofs:
-            sim.set_keys(name, [0.5], np.full((n, 1), rest[ch.jnt_qposadr[ch.dof_jnt[k]]]))
+            sim.set_keys(name, [0.5], np.full((n, 1), rest[ch.qpos_column(k)]))
     sched = wa.Scheduler(sim, stand, params={"time": float(seconds)}, tick=TICK) if feedback else None
     share, t0 = [], time.perf_counter()
     for s in range(int(seconds)):

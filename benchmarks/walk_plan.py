@@ -155,7 +155,7 @@ def play_in_warpanim(ch, plans, qs, device="cpu", lateral=0.0):
     from warpanim.params import Param
     n, N = len(plans), int(plans[0].N[0])
     joints = [name for k, name in enumerate(ch.dof_names) if ch.jnt_type[ch.dof_jnt[k]] != 0]
-    cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]] for name in joints]
+    cols = [ch.qpos_column(name) for name in joints]
     lead = 0.02 * np.arange(1, 9)
     length = max(len(q) for q in qs)
     full = np.stack([np.concatenate([q, np.repeat(q[-1:], length - len(q), 0)]) for q in qs])

@@ -155,15 +155,11 @@ class Plan:
                 d = flat(ank - hip)
                 angles = leg_ik(d[:, 0], d[:, 1], d[:, 2], np.full(m * n, self.l1), np.full(m * n, self.l2), s)
                 for name, a in zip(JOINTS, angles):
-                    q[..., self.adr(f"{name}_{s}")] = a.reshape(m, n)
-                q[..., self.adr(f"ankle_flex_{s}")] -= beta
+                    q[..., ch.qpos_column(f"{name}_{s}")] = a.reshape(m, n)
+                q[..., ch.qpos_column(f"ankle_flex_{s}")] -= beta
             q[..., :2], q[..., 2], q[..., 3:7] = pelvis, hip_z, [1.0, 0.0, 0.0, 0.0]
             pelvis = pelvis + self.com - centre_of_mass(ch, flat(q))[:, :2].reshape(m, n, 2)
         return q
-
-    def adr(self, dof):
-        ch = self.ch
-        return ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]
 
     def zmp_error(self, q):
         """Full-body ZMP of poses q [m, G, nq] minus the plans', [m, G, 2] m."""

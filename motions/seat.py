@@ -111,5 +111,4 @@ class StandUp(Seat):
         return np.asarray(params["lean"], float) + np.asarray(params["time"], float)
 
     def extra(self, ch, dev):  # the columns of q of spine_flex and shoulder_flex_l
-        return constant_array(tuple(int(ch.jnt_qposadr[ch.joint_names.index(j)]) for j in ("spine_flex", ARMS[0])),
-                              dev, int)
+        return constant_array(tuple(ch.qpos_column(d) for d in ("spine_flex", ARMS[0])), dev, int)

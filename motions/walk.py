@@ -441,4 +441,4 @@ def _ankles(ch, q):
 
 def _qpos_columns(ch, dofs=DOFS):
     """The qpos columns [len(dofs)] of DOFs ``dofs`` (the plan's) in character ch."""
-    return [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in dofs]
+    return [ch.qpos_column(d) for d in dofs]

@@ -130,6 +130,18 @@ def test_dof_index_errors(humanoid):
         humanoid.dof_index(36)
 
 
+def test_qpos_column_is_mujocos(humanoid):
+    """Each hinge's column of q is MuJoCo's qposadr of the joint of that name; the free root's DOFs have none."""
+    m = humanoid.mj_model
+    hinges = [d for d in humanoid.dof_names if not d.startswith("root_")]
+    assert len(hinges) == humanoid.nv - 6
+    for d in hinges:
+        assert humanoid.qpos_column(d) == m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, d)]
+        assert humanoid.qpos_column(humanoid.dof_index(d)) == humanoid.qpos_column(d)
+    with pytest.raises(ValueError, match="free root"):
+        humanoid.qpos_column("root_x")
+
+
 W = '<mujoco>{opt}<worldbody><body name="a" pos="0 0 1"><joint name="j" axis="0 1 0" {jattr}/>' \
     '<geom name="g" size=".1" mass="1"/>{inner}</body></worldbody>{extra}</mujoco>'
 

@@ -98,8 +98,7 @@ def test_extraction_holds_the_tolerance_on_every_dof(humanoid, clip):
         for s in segs:
             t = res.times[s.start:s.stop + 1] - res.times[s.start]
             for dof, (kt, kv) in s.keys.items():
-                k = humanoid.dof_index(dof)
-                col = humanoid.jnt_qposadr[humanoid.dof_jnt[k]]
+                col = humanoid.qpos_column(dof)
                 rec = res.q[s.start:s.stop + 1, 0, col]
                 v0 = np.gradient(res.q[:, 0, col], res.times)[s.start]
                 assert np.abs(_spline_values(t, rec[0], v0, kt, kv) - rec).max() <= tol + 1e-9
@@ -113,8 +112,8 @@ def test_segments_cut_at_contact_changes(humanoid):
     times = np.arange(0, 2.0, 0.02)
     q = np.tile(humanoid.rest_pose()[0], (len(times), 1))
     lift = (times > 0.6) & (times < 1.3)
-    q[lift, humanoid.jnt_qposadr[humanoid.dof_jnt[humanoid.dof_index("hip_flex_l")]]] = 0.6
-    q[lift, humanoid.jnt_qposadr[humanoid.dof_jnt[humanoid.dof_index("knee_flex_l")]]] = 0.9
+    q[lift, humanoid.qpos_column("hip_flex_l")] = 0.6
+    q[lift, humanoid.qpos_column("knee_flex_l")] = 0.9
     cuts = segment_cuts(humanoid, times, q)
     assert cuts[0] == 0 and any(abs(times[c] - 0.62) < 0.03 for c in cuts) and any(abs(times[c] - 1.3) < 0.03
                                                                                   for c in cuts)
@@ -136,7 +135,7 @@ def test_extracted_movement_replays_close_to_the_clip(humanoid, clip, tmp_path):
     t, q = sim.frames()
     assert np.all(sched.status != 2), sched.why(0)
     n = min(len(q), len(res.q))
-    moved = [humanoid.jnt_qposadr[humanoid.dof_jnt[humanoid.dof_index(d)]]
+    moved = [humanoid.qpos_column(d)
              for d in ("shoulder_flex_r", "elbow_flex_r", "shoulder_abd_l", "neck_rot", "spine_rot")]
     clip_q, replay = res.q[:n, 0][:, moved], q[:n, 0][:, moved]
     rms = np.sqrt(((replay - clip_q) ** 2).mean())

@@ -115,7 +115,7 @@ def test_reach_movement_poses_its_keys_by_ik(humanoid, device):
     keys = reach.keys(np.zeros(n), state, {k: np.asarray(v, float) for k, v in params.items()})
     pose = q.copy()
     for dof, (t, v) in keys.items():
-        pose[:, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]] = v[:, -1]
+        pose[:, ch.qpos_column(dof)] = v[:, -1]
     palm = np.array([0.0, 0.0, -0.06])
     for i in range(n):
         x = wa.dynamics.forward_kinematics(ch.variant(i), pose[i:i + 1]).astype(float)[0, ch.body_names.index("hand_r")]

@@ -62,7 +62,7 @@ def test_ideal_trajectories_at_the_defaults_stay_near_their_keys_and_in_range(li
         times, values = np.broadcast_to(times, np.shape(values)), np.asarray(values, float)
         lo, hi = ch.dof_range[ch.dof_index(dof)]
         assert np.all(np.isfinite(values)) and np.all(np.diff(times, axis=-1) > 0) and np.all(times > 0), dof
-        p0 = q[0, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]]
+        p0 = q[0, ch.qpos_column(dof)]
         for i in range(n):
             ideal = values_at(np.linspace(0, times[i, -1], 500), p0, 0.0, times[i], values[i])
             top, bottom = max(values[i].max(), p0), min(values[i].min(), p0)
@@ -110,7 +110,7 @@ def test_library_movements_reach_their_keys_in_simulation(lib, ch, device):
     """Upper-body movements on standing humanoids: the DOFs get to the keyed values."""
     sim = wa.Simulation(ch, 2, device=device)
     sim.step(20)
-    adr = lambda d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]]  # noqa: E731
+    adr = ch.qpos_column
     sched = wa.Scheduler(sim, lib["wave"], params={"rise": 0.5, "period": 0.5, "swing": 0.5})
     sched.run(duration=0.6)  # the arm is up from 0.5 s on
     assert np.allclose(sim.q[:, adr("shoulder_abd_r")], 2.3, atol=0.1)
@@ -142,7 +142,7 @@ def test_point_aims_the_straight_arm_in_the_asked_direction(lib, ch):
     keys = m.keys(np.zeros(n), state, params)
     posed = q.copy()
     for dof, (_, values) in keys.items():
-        posed[:, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]] = np.asarray(values)[:, 1]  # held pose
+        posed[:, ch.qpos_column(dof)] = np.asarray(values)[:, 1]  # held pose
     x = forward_kinematics(ch, posed).astype(float)
     hand, shoulder = ch.body_names.index("hand_r"), ch.body_names.index("upper_arm_r")
     palm = x[:, hand, :3] + qrot(x[:, hand, 3:], [0.0, 0.0, -0.06])
@@ -207,7 +207,7 @@ def test_go_limp_drops_the_humanoid_until_keys_take_the_joints_back(lib, ch, dev
     ends = sched.events[sched.events["kind"] == EVENT_KINDS.index("end")]
     assert len(ends) == 2 and np.all(ends["time"] >= 0.7)  # at least `time` after its start at 0.2 s
     k = ch.dof_index("elbow_flex_r")
-    elbow = lambda: sim.q[:, ch.jnt_qposadr[ch.dof_jnt[k]]]  # noqa: E731
+    elbow = lambda: sim.q[:, ch.qpos_column(k)]  # noqa: E731
     fallen = elbow().copy()  # where the fall left it
     assert np.all(np.abs(fallen - 1.2) > 0.5)
     sim.set_keys("elbow_flex_r", [0.5], np.full((2, 1), 1.2))
@@ -232,7 +232,7 @@ def test_leg_ik_puts_the_ankle_where_asked_by_mujocos_kinematics(ch):
     d = mujoco.MjData(m)
     l1, l2, hip_y = segments(ch, np.zeros(1, int))
     rng = np.random.default_rng(3)
-    adr = lambda name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]]  # noqa: E731
+    adr = ch.qpos_column
     for side in "lr":
         for k in range(40):
             t = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.15, 0.15), -rng.uniform(0.55, 0.9)])
@@ -268,7 +268,7 @@ def test_leg_ik_turned_puts_the_ankle_where_asked_and_turns_the_foot_by_mujocos_
     d = mujoco.MjData(m)
     l1, l2, _ = segments(ch, np.zeros(1, int))
     rng = np.random.default_rng(4)
-    adr = lambda name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]]  # noqa: E731
+    adr = ch.qpos_column
     n = 40
     t = np.stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.15, 0.15, n), -rng.uniform(0.6, 0.85, n)], 1)
     turn = rng.uniform(-0.75, 0.75, n)
@@ -320,7 +320,7 @@ def test_swing_correction_puts_the_ankle_where_asked_in_the_world_by_mujocos_kin
     d = mujoco.MjData(m)
     rng = np.random.default_rng(5)
     l1, l2, _ = segments(ch, np.zeros(n, int))
-    adr = lambda name: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(name)]]  # noqa: E731
+    adr = ch.qpos_column
     roll, pitch = rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n)
     pelvis = qmul(about_y(pitch), np.stack([np.cos(roll / 2), np.sin(roll / 2), 0 * roll, 0 * roll], 1))
     swing = np.arange(n) % 3 - 1  # none, left, right
@@ -685,7 +685,7 @@ def test_stand_keeps_perturbed_humanoids_up_where_the_held_pose_tips(lib, ch, de
         rest = ch.rest_pose()[0]
         for k, dof in enumerate(ch.dof_names[6:], 6):
             if name == "keys" or dof not in lib["stand"].dofs:
-                sim.set_keys(dof, [0.5], np.full((n, 1), rest[ch.jnt_qposadr[ch.dof_jnt[k]]]))
+                sim.set_keys(dof, [0.5], np.full((n, 1), rest[ch.qpos_column(k)]))
         if name == "stand":
             wa.Scheduler(sim, lib["stand"], params={"time": 3.0}, tick=0.01).run(duration=3.0)
         else:
@@ -761,7 +761,7 @@ def test_a_walk_starts_from_a_narrow_or_wide_stance_and_after_a_turn_or_a_side_s
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     ch = wa.load_character("humanoid").with_variants(body_scale=np.linspace(0.85, 1.15, 4))
-    adr = lambda d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]]  # noqa: E731
+    adr = ch.qpos_column
     stances = {}
     for name, by in (("narrow", -0.03), ("wide", 0.03)):
         stances[name] = ch.rest_pose().copy()
@@ -793,7 +793,7 @@ def test_walk_and_wave_keeps_the_walkers_up_with_the_arm_raised_overhead(lib, de
     sim = wa.Simulation(ch, 4, device=device)
     sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((4, ch.nv)))
     sched = wa.Scheduler(sim, lib["walk_and_wave"], tick=0.01)
-    abd = ch.jnt_qposadr[ch.dof_jnt[ch.dof_index("shoulder_abd_r")]]
+    abd = ch.qpos_column("shoulder_abd_r")
     raised, x0 = np.zeros(4, bool), sim.q[:, 0].copy()
     while sched.running.any():
         sched.run(duration=0.1)
@@ -934,7 +934,7 @@ def test_stand_ups_first_tick_keeps_the_pose_it_starts_from(lib, ch):
     feet = [crowd.body_names.index(f"foot_{k}") for k in "lr"]
     fx = np.stack([1 - 2 * (q[:, 5] ** 2 + q[:, 6] ** 2), 2 * (q[:, 4] * q[:, 5] + q[:, 3] * q[:, 6]),
                    2 * (q[:, 4] * q[:, 6] - q[:, 3] * q[:, 5])], 1)  # the pelvis' forward axis
-    adr = lambda j: crowd.jnt_qposadr[crowd.joint_names.index(j)]  # noqa: E731
+    adr = crowd.qpos_column
     want = np.stack([x[:, crowd.body_names.index("pelvis"), 2] - x[:, feet, 2].mean(1), np.arcsin(-fx[:, 2]),
                      q[:, adr("spine_flex")], q[:, adr("shoulder_flex_l")]], 1)
     record = state.kept("record")
@@ -1054,7 +1054,7 @@ def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, devic
     sim = wa.Simulation(ch, 2, device=device)
     sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((2, ch.nv)))
     sched = wa.Scheduler(sim, lib["walk_steps"], params={"steps": 6, "stride": 0.5, "step": 0.55}, tick=0.01)
-    adr = {d: ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in ("hip_flex_l", "hip_flex_r", "shoulder_flex_l")}
+    adr = {d: ch.qpos_column(d) for d in ("hip_flex_l", "hip_flex_r", "shoulder_flex_l")}
     seen = []
     while sched.running.any():
         sched.run(duration=0.05)
@@ -1301,7 +1301,7 @@ def _keyed_swing_ankle(walk, ch, q, qd, params, started, t):
     np.testing.assert_array_equal(state.kept("swing"), 0)
     posed = q.copy()
     for j in ("hip_flex", "hip_abd", "hip_rot", "knee_flex", "knee_rot", "ankle_flex", "ankle_inv"):
-        posed[:, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"{j}_l")]]] = keys[f"{j}_l"][1][:, 0]
+        posed[:, ch.qpos_column(f"{j}_l")] = keys[f"{j}_l"][1][:, 0]
     x = forward_kinematics(ch, posed).astype(float)
     r = started.kept("plan")
     clock = state.kept("clock")  # the walk's own
@@ -1408,7 +1408,7 @@ def test_the_walks_weight_shift_follows_the_plans_com_place_from_the_right_foot(
     started, _ = _walk_started(walk, ch, params)
     t = np.full(n, SETTLE + 0.5 * SHIFT)
     q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
-    q[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index("spine_bend")]]] = -0.1  # the trunk leans left
+    q[1, ch.qpos_column("spine_bend")] = -0.1  # the trunk leans left
     qd[1, 1] = 0.05  # and the whole body moves left
     state = MovementState(ch, q, qd, None, t, memo=started.memo)
     keys = walk.keys(t, state, params)
@@ -1454,7 +1454,7 @@ def test_the_walk_starts_its_shift_where_the_com_starts_and_keeps_a_stances_side
     q0 = np.repeat(ch.rest_pose(), n, 0)
     for dof in ("hip_abd", "ankle_inv"):
         for side in "lr":
-            q0[1, ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"{dof}_{side}")]]] += by[side]
+            q0[1, ch.qpos_column(f"{dof}_{side}")] += by[side]
     x0 = forward_kinematics(ch, q0).astype(float)
     e0 = centre_of_mass(ch, x0, np.zeros(n, int))[:, 1] - x0[:, ch.body_names.index("foot_r"), 1]
     r = walk.plans.get(ch, params["stride"], params["step"], planned_steps(params["steps"].astype(int)))[0]
@@ -1520,7 +1520,7 @@ def test_the_walks_arms_swing_against_the_legs_by_arms_times_half_the_hip_flexio
     params["arms"][1] = 0.0
     started, t = _walk_started(walk, ch, params)
     q, qd = np.repeat(ch.rest_pose(), n, 0), np.zeros((n, ch.nv))
-    abd = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(f"shoulder_abd_{s}")]] for s in "lr"]
+    abd = [ch.qpos_column(f"shoulder_abd_{s}") for s in "lr"]
     q[2, abd] = 0.7, 2.0  # the third walker's left arm out to the side, its right raised
     keys = walk.keys(t, MovementState(ch, q, qd, None, t, memo=started.memo), params)
     (T, left), (_, right), (Th, hl), (_, hr) = (keys[d] for d in ("shoulder_flex_l", "shoulder_flex_r", "hip_flex_l",

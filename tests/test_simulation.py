@@ -314,7 +314,7 @@ def test_device_spline_fit_matches_the_float64_reference(humanoid, device, rng):
     for K, dof in enumerate(dofs, 1):
         k = humanoid.dof_index(dof)
         times, values = (a.astype(np.float32).astype(float) for a in keys[dof])  # as uploaded
-        p0, v0 = q[:, humanoid.jnt_qposadr[humanoid.dof_jnt[k]]], qd[:, k]
+        p0, v0 = q[:, humanoid.qpos_column(k)], qd[:, k]
         knots, coef = from_state(p0, v0, times, values)
         rounded = from_state(ulp(p0), ulp(v0), ulp(times), ulp(values))
         assert np.all(seg_n[:, k] == K)

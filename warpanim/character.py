@@ -328,6 +328,16 @@ class Character:
             hint = f"; did you mean {', '.join(close)}?" if close else ""
             raise KeyError(f"character '{self.name}' has no DOF '{dof}'{hint}") from None
 
+    def qpos_column(self, dof: str | int) -> int:
+        """The column of q (qpos) that holds a hinge or slide DOF, given by name or index; a
+        clear error for a DOF of the free root, which has no column of its own."""
+        k = self.dof_index(dof)
+        j = self.dof_jnt[k]
+        if self.jnt_type[j] == FREE:
+            raise ValueError(f"character '{self.name}': DOF '{self.dof_names[k]}' belongs to the free root, "
+                             f"whose q columns are position and quaternion (0..6), not one per DOF")
+        return int(self.jnt_qposadr[j])
+
     def with_variants(self, body_scale=None, mass_scale=None, strength_scale=None) -> "Character":
         """A character with V variants, V the common length of the given per-variant arrays.
 

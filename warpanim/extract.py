@@ -131,7 +131,7 @@ def extract(times, q, ch: Character, tolerance: float, contact_height: float = 0
         for k, name in enumerate(ch.dof_names):
             if ch.jnt_type[ch.dof_jnt[k]] == 0:
                 continue  # the free root: unactuated
-            col = ch.jnt_qposadr[ch.dof_jnt[k]]
+            col = ch.qpos_column(k)
             kt, kv, err = fewest_keys(t, q[a:b + 1, col], qd[a, col], tolerance, max_keys)
             worst = max(worst, err)
             if len(kt):
@@ -169,7 +169,7 @@ def write_movements(segments: list, times, q, ch: Character, name: str, out_dir,
                  "[params.time_scale]", 'type = "float"', "domain = [0.25, 4.0]", "default = 1.0", 'unit = ""',
                  'doc = "stretches the timing (2: half as fast)"', ""]
         for dof, (kt, kv) in seg.keys.items():
-            col = ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(dof)]]
+            col = ch.qpos_column(dof)
             v0 = q[seg.start, col]
             lines += ["[[keys]]", f'dof = "{dof}"',
                       "times = [" + ", ".join(f'"time_scale * {x:.6g}"' for x in kt) + "]",

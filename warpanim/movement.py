@@ -201,8 +201,7 @@ class MovementState:
         return kept[1]
 
     def p(self, dof) -> np.ndarray:
-        k = self.ch.dof_index(dof)
-        return self.q[:, self.ch.jnt_qposadr[self.ch.dof_jnt[k]]].astype(float)
+        return self.q[:, self.ch.qpos_column(dof)].astype(float)
 
     def v(self, dof) -> np.ndarray:
         return self.qd[:, self.ch.dof_index(dof)].astype(float)

@@ -318,7 +318,7 @@ class TomlMovement(ElementaryMovement):
         if frame == "character" and ch.free_root:  # from the root, turned with its heading
             pos = state.q[:, None, :3].astype(float) + qrot(about_z(heading(state.q[:, 3:7]))[:, None], pos)
         q = state.q.astype(float)
-        cols = [ch.jnt_qposadr[ch.dof_jnt[ch.dof_index(d)]] for d in dofs]
+        cols = [ch.qpos_column(d) for d in dofs]
         vals = np.zeros((n, len(pe), len(dofs)))
         for k in range(len(pe)):
             q = ik.solve(ch, [ik.Target(body, pos[:, k], point=tuple(point))], q0=q, dofs=dofs).q.astype(float)
