@@ -145,7 +145,7 @@ def test_cli_motions_and_export(tmp_path, capsys):
     assert "raise_arms" in capsys.readouterr().out
     assert main(["motions", "show", "raise_arms"]) == 0
     shown = capsys.readouterr().out
-    assert "angle        float   [0.2, 2.8]" in shown and "nominal duration: 1.5 s" in shown
+    assert "  angle float   [0.2, 2.8]" in shown and "nominal duration: 1.5 s" in shown
     assert main(["motions", "show", "raise_arm"]) == 2
     assert "did you mean 'raise_arms'" in capsys.readouterr().err
     small = tmp_path / "small.toml"

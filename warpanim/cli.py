@@ -161,8 +161,9 @@ def _motions(args, parser) -> int:
     m = lib[args.name]
     print(f"{m.name}: {m.doc}")
     print("parameters:")
+    w = max((len(p.name) for p in m.params), default=0)
     for p in m.params:
-        print(f"  {p.name:12s} {p.type:7s} {p.describe_domain():16s} default {p.default!r} {p.unit}  {p.doc}")
+        print(f"  {p.name:{w}s} {p.type:7s} {p.describe_domain():16s} default {p.default!r} {p.unit}  {p.doc}")
     if isinstance(m, CompoundMovement):
         print("parts: " + ", ".join(n.path for n in m.nodes))
         for a, b, names in m.transitions:
