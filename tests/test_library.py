@@ -996,11 +996,11 @@ def test_a_stand_up_that_cannot_get_up_ends_failed_and_says_why(lib, ch, device)
     assert sched.status[0] == FAILED and "'stand_up': intermediate condition" in why, why
 
 
-def _jump_then_stand(lib, device, movement, scale):
-    """Humanoids of body scale ``scale`` [n], set down at rest, run ``movement`` then 1 s of
-    stand: whether each ended with no condition failed, its time with both feet off the ground
-    (s), how far its pelvis rose above standing (m), and its pelvis' height at the end over its
-    start."""
+def _jump_then_stand(lib, device, movement, scale, before=0.0, params=None):
+    """Humanoids of body scale ``scale`` [n], set down at rest, run ``movement`` (after
+    ``before`` s of stand, if any) then 1 s of stand: whether each ended with no condition
+    failed, its time with both feet off the ground (s), how far its pelvis rose above standing
+    (m), and its pelvis' height at the end over its start."""
     from warpanim.dynamics import set_down
     from warpanim.scheduler import DONE
     n = len(scale)
@@ -1008,8 +1008,9 @@ def _jump_then_stand(lib, device, movement, scale):
     sim = wa.Simulation(ch, n, device=device)
     sim.set_state(set_down(ch, ch.rest_pose(), 5e-4), np.zeros((n, ch.nv)))
     z0 = sim.q[:, 2].copy()
-    sched = wa.Scheduler(sim, CompoundMovement("then_stand", [[lib[movement], lib["stand"]]]),
-                         params={"stand.time": 1.0}, tick=0.01)
+    parts = [lib["stand"]] * (before > 0) + [lib[movement], lib["stand"]]
+    times = {"stand.time": before, "stand#2.time": 1.0} if before > 0 else {"stand.time": 1.0}
+    sched = wa.Scheduler(sim, CompoundMovement("then_stand", [parts]), params=times | (params or {}), tick=0.01)
     air, top, feet = np.zeros(n), z0.copy(), ch.support_group("feet")
     while sched.running.any():
         sched.run(duration=0.01)
@@ -1039,6 +1040,17 @@ def test_jump_twice_jumps_twice_and_stands_across_body_scales(lib, device):
     air, _, end = _jump_then_stand(lib, device, "jump_twice", np.array([0.85, 0.95, 1.05, 1.099, 1.15]))
     assert np.all(air >= 0.1), air
     assert np.all(end > 0.95)
+
+
+def test_jump_twice_after_stand_lands_the_heavy_bodies(lib, device):
+    """After 1 s of stand, jump_twice for bodies of scale 1.07 to 1.13 that fell backward after
+    the second landing with a single jump's land_kd (0.15 s: all 4; of 256 humanoids of
+    scale 0.85 to 1.15, 10 fell, all above 1.06): with the compound's 0.3 s each flies both
+    jumps and ends upright with no condition failed."""
+    scale = np.array([1.0703731454227643, 1.0989660622822937, 1.113544055399876, 1.1264282386101345])
+    air, _, end = _jump_then_stand(lib, device, "jump_twice", scale, before=1.0)
+    assert np.all(air >= 0.1), air
+    assert np.all(end > 0.95), end
 
 
 def test_walk_steps_walks_scaled_humanoids_straight_and_ends_standing(lib, device):
