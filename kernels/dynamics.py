@@ -648,6 +648,42 @@ def make_model(ch, device) -> Model:
     return m
 
 
+@wp.kernel
+def _gather_vec3(src: wp.array2d(dtype=wp.vec3), idx: wp.array(dtype=int), out: wp.array2d(dtype=wp.vec3)):
+    i, k = wp.tid()
+    out[i, k] = src[idx[i] % src.shape[0], k]
+
+
+@wp.kernel
+def _gather_float(src: wp.array2d(dtype=float), idx: wp.array(dtype=int), out: wp.array2d(dtype=float)):
+    i, k = wp.tid()
+    out[i, k] = src[idx[i] % src.shape[0], k]
+
+
+# the Model's arrays with one row per variant (their first axis), the rest shared by all variants
+PER_VARIANT = ("body_pos", "body_ipos", "body_inertia", "jnt_pos", "sp_pos", "body_mass", "jnt_stiffness",
+               "dof_armature", "dof_damping", "sp_radius", "body_scale")
+
+
+def gather_model(m: Model, idx: wp.array, device) -> Model:
+    """The Model whose variant k is variant idx[k] of m (idx [n] int32 on ``device``), gathered
+    on the device: what make_model makes of Character.variant(idx), without the host's copies
+    and upload. The arrays shared by all variants are m's."""
+    g = Model()
+    for name in Model.vars:
+        setattr(g, name, getattr(m, name))
+    n = idx.shape[0]
+    for name in PER_VARIANT:
+        src = getattr(m, name)
+        flat = src.reshape((src.shape[0], 1)) if src.ndim == 1 else src
+        out = wp.empty((n, flat.shape[1]), dtype=flat.dtype, device=device)
+        wp.launch(_gather_vec3 if flat.dtype == wp.vec3 else _gather_float, dim=out.shape, device=device,
+                  inputs=[flat, idx, out])
+        setattr(g, name, out.reshape((n,)) if src.ndim == 1 else out)
+    g.nvariant = n
+    return g
+
+
 def make_data(m: Model, n: int, device, zeroed: bool = True) -> Data:
     """Scratch for a batch of n instances, indexed [element, instance]; zeroed False leaves it
     uninitialised, for kernels that write each value before they read it (those of

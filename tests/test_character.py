@@ -176,3 +176,25 @@ def test_missing_file_and_malformed_xml(write_mjcf):
         wa.load_character(bad)
     with pytest.raises(wa.CharacterError, match=r"model.xml:1: .*unrecognized attribute: 'wobble'"):
         wa.load_character(write_mjcf('<mujoco><worldbody><body wobble="1"/></worldbody></mujoco>'))
+
+
+def test_a_variants_device_model_is_gathered_as_uploaded(humanoid, device):
+    """Character.variant(rows) gets its device model gathered on the device from its source's:
+    every array and number of it is what uploading the variant's own host arrays gives, to the
+    bit; a character made from it with fresh device models uploads its own."""
+    import dataclasses
+
+    import warp as wp
+    from warpanim.kernels.dynamics import Model, make_model
+    ch = humanoid.with_variants(body_scale=np.linspace(0.85, 1.15, 7), strength_scale=np.linspace(0.5, 2.0, 7))
+    v = ch.variant([3, 0, 6, 6, 2, 9])
+    gathered, uploaded = v.device_model(device), make_model(v, device)
+    assert gathered.nvariant == 6
+    for name in Model.vars:
+        a, b = getattr(gathered, name), getattr(uploaded, name)
+        if isinstance(a, wp.array):
+            assert a.shape == b.shape and np.array_equal(a.numpy(), b.numpy()), name
+        else:
+            assert str(a) == str(b), name
+    heavier = dataclasses.replace(v, body_mass=v.body_mass * 2, _device_models={})
+    assert np.array_equal(heavier.device_model(device).body_mass.numpy(), 2 * uploaded.body_mass.numpy())

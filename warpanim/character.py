@@ -29,7 +29,7 @@ import numpy as np
 FREE, BALL, SLIDE, HINGE = (int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL),
                             int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
 BUILTIN = {"humanoid": pathlib.Path(__file__).with_name("characters") / "humanoid.xml"}
-_UPLOAD = threading.Lock()  # guards the upload of a character's model to a device (Character.device_model)
+_UPLOAD = threading.RLock()  # guards the upload of a character's model to a device (Character.device_model)
 
 
 class CharacterError(ValueError):
@@ -195,6 +195,17 @@ def _rot(q):
     return R.reshape(3, 3)
 
 
+class _Gathered(dict):
+    """The device models of a Character.variant, by device: each gathered on the device from the
+    source character's (kernels/dynamics.py, gather_model) when first asked for, not uploaded
+    from the variant's host arrays (at 65,536 rows, tens of ms per tick of a sweep whose rows
+    change). A character made from the variant with ``_device_models={}`` uploads its own."""
+
+    def __init__(self, source: "Character", variants: np.ndarray):
+        super().__init__()
+        self.source, self.variants = source, variants
+
+
 def _frozen(a, dtype=None):
     a = np.array(a, dtype=dtype)
     a.setflags(write=False)
@@ -282,8 +293,10 @@ class Character:
                        "dof_armature", "dof_damping", "strength_pos", "strength_neg", "support_pos",
                        "support_radius", "body_scale")
         idx = np.atleast_1d(np.asarray(v, int)) % self.num_variants
-        return dataclasses.replace(self, _device_models={},
-                                   **{k: _frozen(getattr(self, k)[idx]) for k in per_variant})
+        out = {k: getattr(self, k)[idx] for k in per_variant}  # fancy indexing: fresh arrays
+        for a in out.values():
+            a.setflags(write=False)
+        return dataclasses.replace(self, _device_models=_Gathered(self, idx), **out)
 
     def support_group(self, name: str) -> np.ndarray:
         """Indices of the support points a group names: a group of ``<model>.groups.toml``
@@ -392,10 +405,15 @@ class Character:
         import warp as wp
         key = str(wp.get_device(device))
         with _UPLOAD:  # threads (walk.py's planning) share a character
-            if key not in self._device_models:
+            models = self._device_models
+            if key not in models and isinstance(models, _Gathered):
+                from .kernels.dynamics import gather_model
+                idx = wp.array(models.variants.astype(np.int32), dtype=int, device=key)
+                models[key] = gather_model(models.source.device_model(key), idx, key)
+            if key not in models:
                 from .kernels.dynamics import make_model
-                self._device_models[key] = make_model(self, key)
-        return self._device_models[key]
+                models[key] = make_model(self, key)
+        return models[key]
 
 
 def load_character(path_or_name: str | pathlib.Path) -> Character:
