@@ -101,7 +101,9 @@ PHASES = 4
 FORCES = (0.0, 25.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0)  # N, for 0.2 s
 TARGET_N = 350.0  # N: the issue's push (SIMBICON's published figure), plotted and made an example of
 PUSH_S, AFTER_S = 0.2, 3.0
-TICK = 0.01  # s: the scheduler's tick in every run
+# s: the scheduler's tick in every run (--tick), by default the one the scheduler picks for more than 256
+# instances of a movement with feedback, 10 ms
+TICK = wa.scheduler.FEEDBACK_TICK
 SCALE_BINS = (0.85, 0.95, 1.05, 1.15)  # body scales of the push survival by scale (the walks' range in thirds)
 STANDING_DEPTH = 5e-4  # m: how deep the lowest foot point of a standing humanoid sinks into the ground
 WALK_T0 = SETTLE + SHIFT  # s from the walk's start to its first step, at body scale 1
@@ -167,12 +169,12 @@ def walk_variants(n, dev, seed=1, outcomes=False):
     return sim, (stride, step, scale)
 
 
-def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False, tick=TICK):
+def walk_setup(n, dev, steps, seed=1, outcomes=False, keys_only=False, tick=None):
     """Simulation and scheduler of n walk variants (stride, step time, body scale from the seed),
     set down on the ground, walking ``steps(stride)`` steps: the library's walk_steps (walk, then
     stand), or (keys_only) its key-only gait movements: walk_start, walk_cycle repeated, walk_stop;
-    the scheduler ticks every ``tick`` s."""
-    lib = library()
+    the scheduler ticks every ``tick`` s (None: TICK)."""
+    lib, tick = library(), TICK if tick is None else tick
     sim, (stride, step, scale) = walk_variants(n, dev, seed, outcomes)
     if keys_only:
         cycles = int(np.ceil(steps(stride).max() / 2))
@@ -386,6 +388,7 @@ def seat(n, dev, height, compound=False, keyed=False, comp=None, seed=4):
 
 
 def main(argv=None):
+    global TICK
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", default=None)
     p.add_argument("--instances", type=int, default=1024)
@@ -398,8 +401,11 @@ def main(argv=None):
                    help="the contact's normal damping explicit (ContactParams.implicit_damping off)")
     p.add_argument("--postures", default=",".join(POSTURES), help="the postures section's movements")
     p.add_argument("--no-peer", action="store_true", help="leave the walk's peer out (a device call's time)")
+    p.add_argument("--tick", type=float, default=TICK, help="the scheduler's tick in every run, s (default "
+                   f"{TICK:g}: what the scheduler picks above 256 instances when a movement has feedback)")
     p.add_argument("--no-results", action="store_true")
     args = p.parse_args(argv)
+    TICK = args.tick
     CONTACT.implicit_damping = not args.explicit_contact
     dev, only = resolve_device(args.device), set(args.only.split(","))
     ch, n = wa.load_character("humanoid"), args.instances

@@ -326,6 +326,20 @@ def test_feedback_movements_rerun_their_keys_every_tick(arm, device):
     assert steps == [0, 1, 2, 3, 4] and all(len(c) == 2 for c in calls)
 
 
+def test_default_tick_is_every_step_then_10_ms_with_feedback_and_20_ms_without(arm, device):
+    """Up to 256 instances the scheduler ticks every step; above, every 10 ms when a part of the
+    movement is a feedback movement (the tick the library's balance is made and measured at),
+    else every 20 ms; a tick given is kept."""
+    class Track(Swing):
+        feedback = True
+
+    keyed, fed = Swing("keyed"), wa.CompoundMovement("fed", [[Swing("keyed"), Track("track")]])
+    assert wa.Scheduler(_sim(arm, 256, device), fed).tick_steps == 1
+    assert wa.Scheduler(_sim(arm, 257, device), fed).tick_steps == 10
+    assert wa.Scheduler(_sim(arm, 257, device), keyed).tick_steps == 20
+    assert wa.Scheduler(_sim(arm, 257, device), fed, tick=0.02).tick_steps == 20
+
+
 def test_keys_for_undeclared_dof_is_an_error(arm, device):
     class Rogue(Swing):
         def keys(self, t, state, params):

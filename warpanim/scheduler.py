@@ -39,12 +39,18 @@ EVENT_DTYPE = np.dtype([("instance", np.int32), ("step", np.int64), ("time", np.
                         ("kind", np.int8)])
 PENDING, ACTIVE, ENDED = 0, 1, 2
 SMALL_BATCH = 256  # instances up to which the default tick is every step
-LARGE_TICK = 0.02  # s: the default tick of larger batches (benchmarks/scheduler.py: host share < 10 % at 8192)
+LARGE_TICK = 0.02  # s: the default tick of larger batches of keyed movements (benchmarks/scheduler.py)
+# s: the default tick of larger batches whose movement has a feedback part (keys recomputed from the state
+# at every tick): the library's are made and measured at it (benchmarks/capability.py). At 20 ms their
+# balance suffers: of 256 humanoids (CPU) after 1 s of stand, 91.4 % land a jump and stand against 100 %,
+# 94 % stay up through a side step against 100 % (docs/motions-log.md, "The scheduler's tick")
+FEEDBACK_TICK = 0.01
 
 
 class Scheduler:
     """See the module docstring. tick: s of simulated time between scheduler ticks (None:
-    every step for up to 256 instances, else 20 ms)."""
+    every step for up to 256 instances, else 10 ms if a part of the movement is a feedback
+    movement, 20 ms if none is)."""
 
     def __init__(self, sim, movement, params: dict | None = None, tick: float | None = None):
         self.sim, self.ch = sim, sim.ch
@@ -55,7 +61,8 @@ class Scheduler:
         self.params = resolve_params(c.param_dict, params, N, f"movement '{c.name}'")
         self.node_params = c.node_params(self.params, N)
         if tick is None:
-            tick = sim.dt if N <= SMALL_BATCH else LARGE_TICK
+            feedback = any(node.movement.feedback for node in c.nodes)
+            tick = sim.dt if N <= SMALL_BATCH else FEEDBACK_TICK if feedback else LARGE_TICK
         self.tick_steps = max(1, int(round(tick / sim.dt)))
         self._compile()
         nn = len(c.nodes)
