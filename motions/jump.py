@@ -30,7 +30,7 @@ the push's kd (0.1 s): with kd there too, a body that took off moving back (the 
 ``jump_twice``) kept drifting back through its landing, past the heels; with it, 98.8 % of 1,024
 land both jumps of ``jump_twice`` and stand, against 94.1 % (H200; docs/motions-log.md).
 ``jump_twice`` itself sets land_kd to 0.3 s: after 1 s of ``stand``, its heavy bodies still fell
-back after the second landing at 0.15 (99.7 % of 1,024 stand with 0.3 against 96.4 %); a single
+back after the second landing at 0.15 (of 1,024, 99.6 % stand with 0.3 against 96.4 %); a single
 jump keeps 0.15, which the jump sweep's edges favour (deep crouches and short pushes).
 
 The keys are made in one Warp kernel on the simulation's device (kernels/jump.py, float32: the
