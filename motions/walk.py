@@ -397,7 +397,7 @@ class Walk(ElementaryMovement):
             laws.swing_ramp, laws.swing_hold, laws.shift_kp, laws.shift_kd = SWING_RAMP, SWING_HOLD, SHIFT_KP, SHIFT_KD
             laws.fore_kp, laws.fore_kd = FORE_KP, FORE_KD
             laws.foot_l, laws.foot_r, laws.thigh_l, laws.thigh_r = (ch.body_names.index(b) for b in BODIES)
-            laws.abd_l, laws.abd_r = _qpos_columns(ch, ("shoulder_abd_l", "shoulder_abd_r"))
+            laws.abd_l, laws.abd_r = ch.qpos_column("shoulder_abd_l"), ch.qpos_column("shoulder_abd_r")
             self._constants[key] = (laws, device_array(LEADS, dev), device_array(COLS, dev, int), device_array(HELD, dev))
         return self._constants[key]
 
@@ -439,6 +439,6 @@ def _ankles(ch, q):
     return np.concatenate([ankle - hip, ankle[..., 2:]], -1)
 
 
-def _qpos_columns(ch, dofs=DOFS):
-    """The qpos columns [len(dofs)] of DOFs ``dofs`` (the plan's) in character ch."""
-    return [ch.qpos_column(d) for d in dofs]
+def _qpos_columns(ch):
+    """The qpos columns [len(DOFS)] of the plan's DOFs in character ch."""
+    return [ch.qpos_column(d) for d in DOFS]
